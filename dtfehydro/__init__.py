@@ -1,0 +1,17 @@
+"""dtfehydro: particle hydrodynamics with DTFE densities (Pelupessy, Schaap & van de Weygaert 2003).
+
+Public API::
+
+    from dtfehydro import dtfe_density, dtfe_field, sph_density, write_snapshot, read_snapshot
+"""
+__version__ = "0.1.0"
+
+from .dtfe import dtfe_density, dtfe_field, dtfe_grid, dtfe_interpolate, dtfe_slice
+from .snapshot import Snapshot, UnitSystem, read_snapshot, write_snapshot
+from .sph import sph_density, sph_field
+from .tessellation import Tessellation, delaunay
+
+__all__ = [
+    "dtfe_density", "dtfe_field", "dtfe_grid", "dtfe_interpolate", "dtfe_slice", "sph_density", "sph_field",
+    "Snapshot", "UnitSystem", "read_snapshot", "write_snapshot", "Tessellation", "delaunay",
+]

@@ -1,0 +1,231 @@
+"""The ``dtfehydro`` command line. Bad input gives a one-line message and exit code 2."""
+import argparse
+import json
+import logging
+import os
+import sys
+
+log = logging.getLogger("dtfehydro")
+
+
+class UsageError(ValueError):
+    """A problem with the user's input (exit code 2)."""
+
+
+def _cmd_run(args):
+    from .config import load_config
+    from .run import Simulation
+
+    cfg = load_config(args.config, args.param)
+    sim = Simulation(cfg, output_dir=args.output_dir)
+    if args.dry_run:
+        print(f"{args.config}: config and initial conditions are valid ({len(sim.state.m)} particles)")
+        return 0
+    snaps = sim.run()
+    print(f"run {sim.run_name}: {sim.state.step} steps to t = {sim.state.t:.6g}; outputs in {sim.dir}")
+    if cfg["Analysis"]["sod_compare"]:
+        from .sodcompare import compare_runs
+
+        result = compare_runs([sim.dir], out=os.path.join(sim.dir, "sod_compare.png"))
+        _print_sod(result)
+    return 0
+
+
+def _print_sod(result):
+    for r in result["runs"]:
+        l1 = r["l1"]
+        print(f"{r['label']}: t = {r['time']:.4g}, N = {r['n']}, L1 density {l1['density']:.5f}, velocity "
+              f"{l1['velocity']:.5f}, pressure {l1['pressure']:.5f}, internal energy {l1['internal_energy']:.5f}")
+    print(f"plot: {result['plot']}")
+
+
+def _cmd_sod_compare(args):
+    from .sodcompare import compare_runs
+
+    result = compare_runs(args.run_dirs, out=args.out, labels=args.label, bins=args.bins)
+    if args.json:
+        print(json.dumps(result, indent=2))
+    else:
+        _print_sod(result)
+    return 0
+
+
+def _cmd_density(args):
+    from .dtfe import dtfe_density
+    from .snapshot import Snapshot, read_snapshot, write_snapshot
+    from .sph import sph_density
+
+    snap = read_snapshot(args.snapshot)
+    extra = {}
+    density = smoothing = None
+    if args.method in ("dtfe", "both"):
+        extra["DTFEDensity"] = density = dtfe_density(snap.positions, snap.masses, snap.box)
+    if args.method in ("sph", "both"):
+        rho, h = sph_density(snap.positions, snap.masses, snap.box, n_neighbours=args.neighbours)
+        extra["SPHDensity"] = rho
+        smoothing = 2.0 * h
+        if density is None:
+            density = rho
+    out = args.output or os.path.splitext(args.snapshot)[0] + "_density.hdf5"
+    write_snapshot(out, Snapshot(snap.positions, snap.velocities, snap.masses, snap.internal_energy, snap.ids,
+                                 snap.box, time=snap.time, density=density, smoothing_length=smoothing,
+                                 extra={**snap.extra, **extra}, gamma=snap.gamma, units=snap.units,
+                                 attrs={**snap.attrs, "density_method": args.method}))
+    for name, rho in extra.items():
+        print(f"{name}: N = {len(rho)}, mean {rho.mean():.6g}, min {rho.min():.6g}, max {rho.max():.6g}")
+    print(f"wrote {out}")
+    return 0
+
+
+def _cmd_compare(args):
+    from .compare import compare_snapshot
+
+    summary = compare_snapshot(args.snapshot, args.out, axis=args.axis, position=args.position, npix=args.npix)
+    print(json.dumps(summary, indent=2, default=str) if args.json else _compare_text(summary))
+    return 0
+
+
+def _compare_text(summary):
+    lines = [f"{k}: {v}" for k, v in summary.items() if isinstance(v, (str, int, float))]
+    for key in ("sectors", "truth"):
+        if key in summary:
+            lines.append(f"{key}: {json.dumps(summary[key], default=str)}")
+    return "\n".join(lines)
+
+
+def _cmd_ics(args):
+    from .snapshot import write_snapshot
+
+    if args.kind == "synthetic":
+        from .ics.synthetic import make_synthetic
+
+        snap = make_synthetic(args.n, dim=args.dim, box=args.box, seed=args.seed)
+    elif args.kind == "glass":
+        from .ics.glass import make_glass
+
+        snap, hist = make_glass(args.n, dim=args.dim, box=args.box, seed=args.seed, target_scatter=args.target,
+                                max_steps=args.max_steps)
+        print(f"glass: DTFE density scatter {hist[0]:.4f} -> {hist[-1]:.4f} in {len(hist) - 1} steps")
+    os.makedirs(os.path.dirname(os.path.abspath(args.output)), exist_ok=True)
+    write_snapshot(args.output, snap)
+    print(f"wrote {args.output} ({len(snap)} particles, {snap.dim}D)")
+    return 0
+
+
+def _cmd_bench(args):
+    from .bench import bench_density
+
+    result = bench_density(args.n, args.dim, seed=args.seed, npix=args.npix)
+    if args.json:
+        print(json.dumps(result, indent=2))
+    else:
+        for k, v in result["stages"].items():
+            print(f"{k:32s} {v:9.3f} s")
+        for k, v in result["summary"].items():
+            print(f"{k:32s} {v}")
+    return 0
+
+
+def build_parser():
+    p = argparse.ArgumentParser(prog="dtfehydro", description=(
+        "Particle hydrodynamics with Delaunay Tessellation Field Estimator densities "
+        "(Pelupessy, Schaap & van de Weygaert 2003)."))
+    from . import __version__
+
+    p.add_argument("--version", action="version", version=f"dtfehydro {__version__}")
+    p.add_argument("-v", "--verbose", action="store_true", help="log progress messages")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    r = sub.add_parser("run", help="run a simulation from a YAML config",
+                       description="Run a simulation from a SWIFT-like YAML config.")
+    r.add_argument("config")
+    r.add_argument("--output-dir", help="run directory (default runs/<run_name>)")
+    r.add_argument("-P", "--param", action="append", default=[], metavar="Section:key:value",
+                   help="override a config value (repeatable)")
+    r.add_argument("--dry-run", action="store_true", help="validate the config and initial conditions, then stop")
+    r.set_defaults(func=_cmd_run)
+
+    s = sub.add_parser("sod-compare", help="compare shock-tube runs with the exact Riemann solution",
+                       description="Plot density, velocity, pressure and internal energy of the last snapshot of "
+                                   "each run against the exact solution and print the L1 errors.")
+    s.add_argument("run_dirs", nargs="+", metavar="RUN_DIR", help="run directory or snapshot file")
+    s.add_argument("--out", help="PNG path (default RUN_DIR/sod_compare.png)")
+    s.add_argument("--label", action="append", help="legend label per run (repeatable)")
+    s.add_argument("--bins", type=int, default=200, help="x bins for 2D/3D tubes (default 200)")
+    s.add_argument("--json", action="store_true", help="print the result as JSON")
+    s.set_defaults(func=_cmd_sod_compare)
+
+    d = sub.add_parser("density", help="DTFE and/or SPH densities of a snapshot",
+                       description="Compute DTFE (paper Eq. 4) and/or SPH (HK89, Eq. 2) densities of a snapshot "
+                                   "and write them to an HDF5 file in the same layout.")
+    d.add_argument("snapshot")
+    d.add_argument("--method", choices=("dtfe", "sph", "both"), default="both")
+    d.add_argument("--neighbours", type=int, default=None, help="SPH neighbour number (default 40/14/5 in 3D/2D/1D)")
+    d.add_argument("-o", "--output", help="output file (default SNAPSHOT_density.hdf5)")
+    d.set_defaults(func=_cmd_density)
+
+    c = sub.add_parser("compare", help="the paper's DTFE vs SPH comparison (Figs. 1-2) of a snapshot",
+                       description="Write the paper's Fig. 1 (slice maps) and Fig. 2 (ratio scatter with the four "
+                                   "sectors) for a snapshot, and per-sector tables (JSON, CSV).")
+    c.add_argument("snapshot")
+    c.add_argument("--out", required=True, help="output directory")
+    c.add_argument("--axis", type=int, default=2, help="slice normal axis (3D; default 2 = z)")
+    c.add_argument("--position", type=float, default=None, help="slice position along the axis (default centre)")
+    c.add_argument("--npix", type=int, default=512)
+    c.add_argument("--json", action="store_true")
+    c.set_defaults(func=_cmd_compare)
+
+    i = sub.add_parser("ics", help="generate initial conditions", description="Generate initial conditions.")
+    isub = i.add_subparsers(dest="kind", required=True, metavar="KIND")
+    for kind, text in (("synthetic", "particles sampled from a known analytic density field "
+                                     "(background, filaments, sheets, clumps)"),
+                       ("glass", "a DTFE glass: random points relaxed with the DTFE forces")):
+        k = isub.add_parser(kind, help=text, description=text)
+        k.add_argument("--n", type=int, required=True, help="number of particles")
+        k.add_argument("--dim", type=int, choices=(1, 2, 3), default=3)
+        k.add_argument("--box", type=float, default=1.0, help="periodic box side")
+        k.add_argument("--seed", type=int, default=0)
+        k.add_argument("-o", "--output", required=True)
+        if kind == "glass":
+            k.add_argument("--target", type=float, default=0.01, help="target std/mean of the DTFE density")
+            k.add_argument("--max-steps", type=int, default=200)
+        k.set_defaults(func=_cmd_ics)
+
+    b = sub.add_parser("bench", help="benchmarks", description="Benchmarks of the pipeline stages.")
+    bsub = b.add_subparsers(dest="what", required=True, metavar="WHAT")
+    bd = bsub.add_parser("density", help="DTFE and SPH density pipeline vs the plain-scipy baseline",
+                         description="Per-stage wall times of the DTFE and SPH density pipelines, and the plain "
+                                     "scipy baseline (15%% ghost copies + scipy Delaunay + np.add.at) in the same run.")
+    bd.add_argument("--n", type=int, default=64000)
+    bd.add_argument("--dim", type=int, choices=(2, 3), default=3)
+    bd.add_argument("--npix", type=int, default=256)
+    bd.add_argument("--seed", type=int, default=0)
+    bd.add_argument("--json", action="store_true")
+    bd.set_defaults(func=_cmd_bench)
+    return p
+
+
+def main(argv=None):
+    args = build_parser().parse_args(argv)
+    handler = logging.StreamHandler()
+    handler.setFormatter(logging.Formatter("%(levelname)s: %(message)s"))
+    handler.setLevel(logging.INFO if args.verbose else logging.WARNING)
+    log.addHandler(handler)
+    log.propagate = False
+    try:
+        return args.func(args)
+    except (ValueError, OSError) as exc:
+        text = str(exc).strip() or exc.__class__.__name__
+        for line in text.splitlines():
+            print(f"dtfehydro: error: {line}", file=sys.stderr)
+        return 2
+    except RuntimeError as exc:
+        print(f"dtfehydro: error: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("dtfehydro: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

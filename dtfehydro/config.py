@@ -1,0 +1,259 @@
+"""SWIFT-like YAML run configuration with a typed schema.
+
+Every problem is collected and reported at once (:class:`ConfigError`, one line per problem) before
+any work starts: unknown sections or keys (with a "did you mean"), missing required keys, wrong types
+and impossible values. Numbers written SWIFT-style (``1e-7``, which PyYAML reads as a string) are
+accepted. ``-P Section:key:value`` overrides are applied before validation.
+"""
+import difflib
+from dataclasses import dataclass
+from typing import Any
+
+import yaml
+
+from .snapshot import KM_S_CM_S, KPC_CM, MASS_1E10_MSUN_G
+
+_REQUIRED = object()
+
+
+class ConfigError(ValueError):
+    """Invalid configuration; the message has one line per problem."""
+
+
+@dataclass(frozen=True)
+class Key:
+    kind: type
+    default: Any = _REQUIRED
+    check: Any = None       # callable value -> error text or None
+    choices: tuple = ()
+    doc: str = ""
+
+
+def _positive(v):
+    return None if v > 0 else "must be > 0"
+
+
+def _non_negative(v):
+    return None if v >= 0 else "must be >= 0"
+
+
+def _cfl(v):
+    return None if 0 < v <= 1 else "must be in (0, 1]"
+
+
+def _gamma(v):
+    return None if v > 1 else "must be > 1"
+
+
+SCHEMES = ("dtfe",)
+
+SCHEMA = {
+    "MetaData": {
+        "run_name": Key(str, doc="name of the run; the default run directory is runs/<run_name>"),
+    },
+    "InternalUnitSystem": {
+        "UnitMass_in_cgs": Key(float, MASS_1E10_MSUN_G, _positive),
+        "UnitLength_in_cgs": Key(float, KPC_CM, _positive),
+        "UnitVelocity_in_cgs": Key(float, KM_S_CM_S, _positive),
+        "UnitCurrent_in_cgs": Key(float, 1.0, _positive),
+        "UnitTemp_in_cgs": Key(float, 1.0, _positive),
+    },
+    "TimeIntegration": {
+        "time_begin": Key(float, 0.0, _non_negative),
+        "time_end": Key(float, check=_positive),
+        "CFL_condition": Key(float, 0.3, _cfl),
+        "dt_min": Key(float, 1e-10, _positive),
+        "dt_max": Key(float, 1e30, _positive),
+    },
+    "Hydro": {
+        "scheme": Key(str, "dtfe", choices=SCHEMES),
+        "adiabatic_index": Key(float, 5.0 / 3.0, _gamma),
+        "viscosity_C1": Key(float, 0.25, _non_negative, doc="linear (Landshoff) viscosity coefficient"),
+        "viscosity_C2": Key(float, 1.0, _non_negative, doc="quadratic (von Neumann-Richtmyer) coefficient"),
+    },
+    "InitialConditions": {
+        "file_name": Key(str, None, doc="snapshot file with the initial particles"),
+        "generator": Key(str, None, doc="name of a built-in generator (instead of file_name)"),
+        "parameters": Key(dict, {}, doc="the generator's parameters"),
+    },
+    "Snapshots": {
+        "basename": Key(str, "snapshot"),
+        "subdir": Key(str, "."),
+        "time_first": Key(float, 0.0, _non_negative),
+        "delta_time": Key(float, check=_positive),
+    },
+    "Statistics": {
+        "delta_time": Key(float, 0.0, _non_negative, doc="0: a line every step"),
+    },
+    "Analysis": {
+        "sod_compare": Key(bool, False, doc="plot the final snapshot against the exact Sod solution"),
+    },
+}
+
+REQUIRED_SECTIONS = ("MetaData", "TimeIntegration", "InitialConditions", "Snapshots")
+
+
+def _coerce(value, kind):
+    """Convert a YAML value to kind; returns (value, error text or None)."""
+    if kind is float:
+        if isinstance(value, bool):
+            return None, "expected a number, got a boolean"
+        if isinstance(value, (int, float)):
+            return float(value), None
+        if isinstance(value, str):
+            try:
+                return float(value), None
+            except ValueError:
+                return None, f"expected a number, got {value!r}"
+        return None, f"expected a number, got {type(value).__name__}"
+    if kind is int:
+        if isinstance(value, bool):
+            return None, "expected an integer, got a boolean"
+        try:
+            f = float(value)
+        except (TypeError, ValueError):
+            return None, f"expected an integer, got {value!r}"
+        if f != int(f):
+            return None, f"expected an integer, got {value!r}"
+        return int(f), None
+    if kind is bool:
+        if isinstance(value, bool):
+            return value, None
+        if isinstance(value, str) and value.lower() in ("true", "false", "yes", "no", "1", "0"):
+            return value.lower() in ("true", "yes", "1"), None
+        return None, f"expected true or false, got {value!r}"
+    if kind is str:
+        if isinstance(value, (str, int, float)) and not isinstance(value, bool):
+            return str(value), None
+        return None, f"expected a string, got {type(value).__name__}"
+    if kind is dict:
+        if value is None:
+            return {}, None
+        if isinstance(value, dict):
+            return dict(value), None
+        return None, f"expected a mapping, got {type(value).__name__}"
+    raise TypeError(kind)
+
+
+def _suggest(name, options):
+    close = difflib.get_close_matches(name, list(options), n=1, cutoff=0.6)
+    return f" (did you mean '{close[0]}'?)" if close else ""
+
+
+def validate_section(values, schema, where, errors):
+    """Check one mapping against its schema; returns the resolved mapping with defaults."""
+    out = {}
+    if not isinstance(values, dict):
+        errors.append(f"{where}: expected a mapping of keys, got {type(values).__name__}")
+        values = {}
+    for key in values:
+        if key not in schema:
+            errors.append(f"{where}: unknown key '{key}'{_suggest(str(key), schema)}")
+    for key, spec in schema.items():
+        if key not in values or values[key] is None and spec.default is not _REQUIRED:
+            if spec.default is _REQUIRED:
+                errors.append(f"{where}: missing required key '{key}'")
+            else:
+                out[key] = spec.default
+            continue
+        val, err = _coerce(values[key], spec.kind)
+        if err is None and spec.choices and val not in spec.choices:
+            err = f"must be one of {', '.join(spec.choices)}, got '{val}'"
+        if err is None and spec.check is not None:
+            err = spec.check(val)
+        if err is not None:
+            errors.append(f"{where}:{key}: {err}")
+        out[key] = val
+    return out
+
+
+def apply_overrides(raw, overrides):
+    """Apply SWIFT-style ``Section:key:value`` overrides (value parsed as YAML).
+
+    Nested keys are separated by further colons: ``InitialConditions:parameters:n:1600``.
+    """
+    import copy
+
+    raw = copy.deepcopy(raw)
+    for item in overrides or ():
+        parts = item.split(":")
+        if len(parts) < 3 or not all(parts[:-1]):
+            raise ConfigError(f"-P {item!r}: expected Section:key:value")
+        *path, text = parts
+        try:
+            value = yaml.safe_load(text)
+        except yaml.YAMLError:
+            value = text
+        node = raw
+        for key in path[:-1]:
+            node.setdefault(key, {})
+            if node[key] is None:
+                node[key] = {}
+            if not isinstance(node[key], dict):
+                raise ConfigError(f"-P {item!r}: '{key}' is not a mapping")
+            node = node[key]
+        node[path[-1]] = value
+    return raw
+
+
+def load_yaml(path):
+    """Read a YAML file into a mapping; one-line ConfigError on failure."""
+    try:
+        with open(path) as fh:
+            raw = yaml.safe_load(fh)
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read config: {exc.strerror}") from None
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        raise ConfigError(f"{path}: malformed YAML{where}: {getattr(exc, 'problem', exc)}") from None
+    if raw is None:
+        raw = {}
+    if not isinstance(raw, dict):
+        raise ConfigError(f"{path}: the config must be a mapping of sections")
+    return raw
+
+
+def resolve(raw, generators):
+    """Validate a raw config mapping; returns the fully resolved config (defaults filled in)."""
+    errors = []
+    cfg = {}
+    for section in raw:
+        if section not in SCHEMA:
+            errors.append(f"unknown section '{section}'{_suggest(str(section), SCHEMA)}")
+    for section in REQUIRED_SECTIONS:
+        if section not in raw:
+            errors.append(f"missing required section '{section}'")
+    for section, schema in SCHEMA.items():
+        cfg[section] = validate_section(raw.get(section) or {}, schema, section, errors)
+    ti = cfg["TimeIntegration"]
+    if all(isinstance(ti.get(k), float) for k in ("time_begin", "time_end")) and ti["time_end"] <= ti["time_begin"]:
+        errors.append("TimeIntegration: time_end must be larger than time_begin")
+    if all(isinstance(ti.get(k), float) for k in ("dt_min", "dt_max")) and ti["dt_min"] > ti["dt_max"]:
+        errors.append("TimeIntegration: dt_min must not exceed dt_max")
+    ic = cfg["InitialConditions"]
+    if (ic.get("file_name") is None) == (ic.get("generator") is None) and "InitialConditions" in raw:
+        errors.append("InitialConditions: give exactly one of 'file_name' or 'generator'")
+    elif ic.get("generator") is not None:
+        name = ic["generator"]
+        if name not in generators:
+            errors.append(f"InitialConditions:generator: unknown generator '{name}'{_suggest(name, generators)}; "
+                          f"available: {', '.join(sorted(generators))}")
+        else:
+            ic["parameters"] = validate_section(ic.get("parameters") or {}, generators[name].schema,
+                                                f"InitialConditions:parameters ({name})", errors)
+    if errors:
+        raise ConfigError("\n".join(errors))
+    return cfg
+
+
+def load_config(path, overrides=(), generators=None):
+    """Read, override and validate a YAML config."""
+    from .ics.generators import GENERATORS
+
+    return resolve(apply_overrides(load_yaml(path), overrides), GENERATORS if generators is None else generators)
+
+
+def dump_config(cfg):
+    """The resolved config as YAML text (written as used_parameters.yml)."""
+    return yaml.safe_dump(cfg, sort_keys=False, default_flow_style=False)

@@ -1,0 +1,123 @@
+"""Delaunay Tessellation Field Estimator (Schaap & van de Weygaert 2000; paper Sect. 2.2).
+
+* :func:`contiguous_volumes`: W_i, the volume of the simplices around particle i (paper Eq. 3).
+* :func:`dtfe_density`: rho_i = (D+1) m_i / W_i (paper Eq. 4).
+* :func:`dtfe_interpolate` / :func:`dtfe_field`: the linear interpolation inside each simplex (paper Eq. 5),
+  with points located by a numba visibility walk started from the nearest particle.
+* :func:`dtfe_slice`, :func:`dtfe_grid`: maps of the interpolated density for figures and analysis.
+"""
+import numpy as np
+from scipy.spatial import cKDTree
+
+from .geometry import locate_points, simplex_volumes
+from .tessellation import delaunay
+from .validation import check_field, check_particles
+
+
+def contiguous_volumes(tess, positions, volumes=None):
+    """W_i = sum of the volumes of the simplices that have particle i as a vertex (paper Eq. 3)."""
+    vol = simplex_volumes(tess.vertex_coordinates(positions)) if volumes is None else volumes
+    return np.bincount(tess.simplices.ravel(), weights=np.repeat(vol, tess.dim + 1), minlength=tess.n)
+
+
+def dtfe_density(positions, masses, box=None, *, tess=None):
+    """DTFE density at each particle, rho_i = (D+1) m_i / W_i (paper Eq. 4).
+
+    positions (N, D), D = 1, 2, 3; masses (N,) or a scalar; box None for an open set or the periodic
+    box side (scalar or length D, box starting at the origin). In an open set the stars of hull
+    particles are incomplete, so their densities are biased high (their W_i is too small).
+    """
+    x, m, b = check_particles(positions, masses, box)
+    if tess is None:
+        tess = delaunay(x, b, check=False)
+    return (tess.dim + 1) * m / contiguous_volumes(tess, x)
+
+
+def _wrap(points, box, dim):
+    p = np.asarray(points, dtype=np.float64)
+    if p.ndim == 1:
+        p = p[:, None] if dim == 1 else p[None, :]
+    if p.ndim != 2 or p.shape[1] != dim:
+        raise ValueError(f"points must have shape (P, {dim}), got {np.shape(points)}")
+    if not np.all(np.isfinite(p)):
+        raise ValueError("points contain NaN or inf")
+    return np.mod(p, box) if box is not None else p
+
+
+def dtfe_interpolate(positions, values, points, box=None, *, tess=None):
+    """Linear interpolation of particle values inside the Delaunay simplices (paper Eq. 5).
+
+    Reproduces any linear function exactly inside the hull. Points outside the convex hull of an
+    open set give NaN. ``values`` may be (N,) or (N, k).
+    """
+    x, _, b = check_particles(positions, None, box)
+    v = check_field(values, x.shape[0], "values")
+    if tess is None:
+        tess = delaunay(x, b, check=False)
+    p = _wrap(points, b, tess.dim)
+    # start each walk at a simplex incident on the nearest tessellation vertex
+    first = np.zeros(len(tess.ext_points), dtype=np.int64)
+    first[tess.ext_simplices.ravel()] = np.repeat(np.arange(len(tess.ext_simplices)), tess.dim + 1)
+    _, near = cKDTree(tess.ext_points).query(p, workers=-1)
+    start = first[near]
+    simplex, bary = locate_points(p, tess.ext_points, tess.ext_simplices, tess.ext_neighbors, start, 1e-12)
+    vv = v.reshape(len(v), -1)
+    node = tess.ext_orig[tess.ext_simplices[np.maximum(simplex, 0)]]  # (P, D+1)
+    out = np.einsum("pk,pkc->pc", bary, vv[node])
+    out[simplex < 0] = np.nan
+    return out.reshape((len(p),) + v.shape[1:])
+
+
+def dtfe_field(positions, masses, points, box=None, *, tess=None, density=None):
+    """DTFE density field at arbitrary points: Eq. 4 at the particles, interpolated with Eq. 5."""
+    x, m, b = check_particles(positions, masses, box)
+    if tess is None:
+        tess = delaunay(x, b, check=False)
+    rho = dtfe_density(x, m, b, tess=tess) if density is None else density
+    return dtfe_interpolate(x, rho, points, b, tess=tess)
+
+
+def slice_points(box, axis=2, position=None, npix=512, extent=None):
+    """Pixel centres of an npix x npix slice perpendicular to `axis` (3D) or of the plane itself (2D).
+
+    Returns (points (npix*npix, D), extent (xmin, xmax, ymin, ymax), (ax_u, ax_v)); the image is
+    ``field.reshape(npix, npix)`` with rows along the second in-plane axis (origin lower left).
+    """
+    box = np.asarray(box, dtype=np.float64)
+    d = box.size
+    if d not in (2, 3):
+        raise ValueError("slices need 2D or 3D data")
+    axes = (0, 1) if d == 2 else tuple(k for k in range(3) if k != axis)
+    if d == 3 and axis not in (0, 1, 2):
+        raise ValueError(f"slice axis must be 0, 1 or 2, got {axis}")
+    if extent is None:
+        extent = (0.0, box[axes[0]], 0.0, box[axes[1]])
+    u = extent[0] + (np.arange(npix) + 0.5) * (extent[1] - extent[0]) / npix
+    w = extent[2] + (np.arange(npix) + 0.5) * (extent[3] - extent[2]) / npix
+    uu, ww = np.meshgrid(u, w)
+    pts = np.zeros((npix * npix, d))
+    pts[:, axes[0]] = uu.ravel()
+    pts[:, axes[1]] = ww.ravel()
+    if d == 3:
+        pts[:, axis] = 0.5 * box[axis] if position is None else position
+    return pts, tuple(float(e) for e in extent), axes
+
+
+def dtfe_slice(positions, masses, box, axis=2, position=None, npix=512, *, extent=None, tess=None, density=None):
+    """DTFE density on an npix x npix slice (zero thickness, paper Fig. 1); returns (image, extent)."""
+    x, m, b = check_particles(positions, masses, box)
+    if b is None:
+        raise ValueError("dtfe_slice needs a periodic box")
+    pts, ext, _ = slice_points(b, axis, position, npix, extent)
+    img = dtfe_field(x, m, pts, b, tess=tess, density=density)
+    return img.reshape(npix, npix), ext
+
+
+def dtfe_grid(positions, masses, box, ngrid, *, tess=None, density=None):
+    """DTFE density at the cell centres of a regular ngrid^D mesh over a periodic box, indexed [i, j, k]."""
+    x, m, b = check_particles(positions, masses, box)
+    if b is None:
+        raise ValueError("dtfe_grid needs a periodic box")
+    axes = [(np.arange(ngrid) + 0.5) * b[k] / ngrid for k in range(len(b))]
+    pts = np.stack([g.ravel() for g in np.meshgrid(*axes, indexing="ij")], axis=1)
+    return dtfe_field(x, m, pts, b, tess=tess, density=density).reshape((ngrid,) * len(b))

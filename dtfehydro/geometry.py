@@ -1,0 +1,201 @@
+"""Exact simplex geometry in D = 1, 2, 3 (numba kernels).
+
+Every kernel takes vertex coordinates of shape (M, D+1, D). With the edge vectors e_k = x_k - x_0
+(k = 1..D) the signed volume is det(E)/D! and its gradient with respect to x_k is the k-th cofactor row
+of E divided by D!; the gradient with respect to x_0 is minus their sum (physics.md §0). The same
+cofactors divided by det(E) are the gradients of the barycentric coordinates used by the DTFE linear
+interpolation (paper Eq. 5).
+"""
+import numpy as np
+from numba import njit, prange
+
+_FACT = (1.0, 1.0, 2.0, 6.0)
+
+
+@njit(cache=True, inline="always")
+def _cofactors(x, cof):
+    """Fill cof[1..D] with the cofactor rows of E = [x_k - x_0]; return det(E)."""
+    d = x.shape[1]
+    if d == 1:
+        cof[1, 0] = 1.0
+        return x[1, 0] - x[0, 0]
+    if d == 2:
+        ax = x[1, 0] - x[0, 0]
+        ay = x[1, 1] - x[0, 1]
+        bx = x[2, 0] - x[0, 0]
+        by = x[2, 1] - x[0, 1]
+        cof[1, 0] = by
+        cof[1, 1] = -bx
+        cof[2, 0] = -ay
+        cof[2, 1] = ax
+        return ax * by - ay * bx
+    a0 = x[1, 0] - x[0, 0]
+    a1 = x[1, 1] - x[0, 1]
+    a2 = x[1, 2] - x[0, 2]
+    b0 = x[2, 0] - x[0, 0]
+    b1 = x[2, 1] - x[0, 1]
+    b2 = x[2, 2] - x[0, 2]
+    c0 = x[3, 0] - x[0, 0]
+    c1 = x[3, 1] - x[0, 1]
+    c2 = x[3, 2] - x[0, 2]
+    # rows: b x c, c x a, a x b
+    cof[1, 0] = b1 * c2 - b2 * c1
+    cof[1, 1] = b2 * c0 - b0 * c2
+    cof[1, 2] = b0 * c1 - b1 * c0
+    cof[2, 0] = c1 * a2 - c2 * a1
+    cof[2, 1] = c2 * a0 - c0 * a2
+    cof[2, 2] = c0 * a1 - c1 * a0
+    cof[3, 0] = a1 * b2 - a2 * b1
+    cof[3, 1] = a2 * b0 - a0 * b2
+    cof[3, 2] = a0 * b1 - a1 * b0
+    return a0 * cof[1, 0] + a1 * cof[1, 1] + a2 * cof[1, 2]
+
+
+@njit(cache=True, parallel=True)
+def simplex_volumes(vx):
+    """Unsigned volumes of simplices with vertex coordinates vx (M, D+1, D)."""
+    m, k, d = vx.shape
+    out = np.empty(m)
+    fact = 1.0 if d == 1 else (2.0 if d == 2 else 6.0)
+    for s in prange(m):
+        cof = np.empty((k, d))
+        out[s] = abs(_cofactors(vx[s], cof)) / fact
+    return out
+
+
+@njit(cache=True, parallel=True)
+def volume_gradients(vx):
+    """Volumes V_m and gradients dV_m/dx_k of the unsigned volume for every vertex k.
+
+    Returns (V (M,), grad (M, D+1, D)). Sum over vertices of grad is zero and
+    sum_k x_k . grad_k = D V (physics.md §0).
+    """
+    m, k, d = vx.shape
+    vol = np.empty(m)
+    grad = np.empty((m, k, d))
+    fact = 1.0 if d == 1 else (2.0 if d == 2 else 6.0)
+    for s in prange(m):
+        cof = np.zeros((k, d))
+        det = _cofactors(vx[s], cof)
+        sgn = 1.0 if det >= 0.0 else -1.0
+        vol[s] = abs(det) / fact
+        for j in range(d):
+            acc = 0.0
+            for v in range(1, k):
+                g = sgn * cof[v, j] / fact
+                grad[s, v, j] = g
+                acc += g
+            grad[s, 0, j] = -acc
+    return vol, grad
+
+
+@njit(cache=True, parallel=True)
+def circumspheres(vx):
+    """Circumcentres (M, D) and circumradii (M,) of simplices vx (M, D+1, D).
+
+    Solves 2 e_k . (c - x_0) = |e_k|^2 with the cofactor inverse of E. Flat simplices get an infinite
+    radius, so they never pass a containment test.
+    """
+    m, k, d = vx.shape
+    cen = np.empty((m, d))
+    rad = np.empty(m)
+    for s in prange(m):
+        x = vx[s]
+        cof = np.zeros((k, d))
+        det = _cofactors(x, cof)
+        if det == 0.0:
+            for j in range(d):
+                cen[s, j] = x[0, j]
+            rad[s] = np.inf
+            continue
+        r2 = 0.0
+        for j in range(d):
+            acc = 0.0
+            for v in range(1, k):
+                e2 = 0.0
+                for q in range(d):
+                    dq = x[v, q] - x[0, q]
+                    e2 += dq * dq
+                acc += 0.5 * e2 * cof[v, j]
+            off = acc / det
+            cen[s, j] = x[0, j] + off
+            r2 += off * off
+        rad[s] = np.sqrt(r2)
+    return cen, rad
+
+
+@njit(cache=True, inline="always")
+def _barycentric(x, p, cof, lam):
+    """Barycentric coordinates of point p in simplex x; returns False for a flat simplex."""
+    k, d = x.shape
+    det = _cofactors(x, cof)
+    if det == 0.0:
+        return False
+    s = 0.0
+    for v in range(1, k):
+        acc = 0.0
+        for j in range(d):
+            acc += cof[v, j] * (p[j] - x[0, j])
+        lam[v] = acc / det
+        s += lam[v]
+    lam[0] = 1.0 - s
+    return True
+
+
+@njit(cache=True, parallel=True)
+def locate_points(points, vpos, simplices, neighbors, start, tol):
+    """Find the simplex containing each point by a visibility walk (Edelsbrunner), from a start simplex.
+
+    Returns (simplex index (P,), barycentric coordinates (P, D+1)); index -1 means outside the hull.
+    The walk steps across the face opposite the most negative barycentric coordinate. A walk that
+    exceeds the number of simplices falls back to a scan over all simplices.
+    """
+    npts, d = points.shape
+    ms, k = simplices.shape
+    found = np.full(npts, -1, dtype=np.int64)
+    bary = np.zeros((npts, k))
+    for i in prange(npts):
+        cof = np.zeros((k, d))
+        lam = np.zeros(k)
+        x = np.empty((k, d))
+        p = points[i]
+        s = start[i]
+        steps = 0
+        ok = False
+        while steps <= ms:
+            for v in range(k):
+                for j in range(d):
+                    x[v, j] = vpos[simplices[s, v], j]
+            if _barycentric(x, p, cof, lam):
+                worst = 0
+                for v in range(1, k):
+                    if lam[v] < lam[worst]:
+                        worst = v
+                if lam[worst] >= -tol:
+                    ok = True
+                    break
+                nxt = neighbors[s, worst]
+            else:
+                nxt = neighbors[s, 0]
+            if nxt < 0:
+                break
+            s = nxt
+            steps += 1
+        if not ok and steps > ms:
+            for s2 in range(ms):
+                for v in range(k):
+                    for j in range(d):
+                        x[v, j] = vpos[simplices[s2, v], j]
+                if _barycentric(x, p, cof, lam):
+                    lo = lam[0]
+                    for v in range(1, k):
+                        lo = min(lo, lam[v])
+                    if lo >= -tol:
+                        s = s2
+                        ok = True
+                        break
+        if ok:
+            found[i] = s
+            for v in range(k):
+                bary[i, v] = lam[v]
+    return found, bary

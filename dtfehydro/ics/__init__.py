@@ -1,0 +1,1 @@
+"""Initial conditions: shock tubes, uniform boxes, glasses and synthetic density fields."""

@@ -1,0 +1,103 @@
+"""Kick-drift-kick leapfrog with a global adaptive time step, for any hydro scheme.
+
+A scheme provides ``geometry(x, m, box)`` (re-triangulation or neighbour search, densities, lengths),
+``forces(geo, u, v) -> (F, work)``, ``heating(geo, work, v) -> m du/dt`` and
+``signal_speed(geo, u, v)``. The integrator never looks inside them.
+
+Each half kick updates v with F and then u with the heating evaluated at the time-centred velocity
+(v_old + v_new)/2 (the "compatible" energy update of Caramana et al. 1998). For the DTFE and SPH
+schemes, whose work terms are antisymmetric, the kinetic energy gained in a kick then equals the
+internal energy lost to round-off, and the drift changes neither: total energy is conserved to
+round-off in every step, also across re-triangulations. Discretisation error goes into the entropy.
+"""
+from dataclasses import dataclass
+
+import numpy as np
+
+
+class TimeStepError(RuntimeError):
+    """The time step fell below dt_min."""
+
+
+@dataclass
+class State:
+    """Particle state at the start of a step (everything needed to continue the run)."""
+
+    x: np.ndarray
+    v: np.ndarray
+    m: np.ndarray
+    u: np.ndarray
+    ids: np.ndarray
+    box: np.ndarray | None
+    t: float = 0.0
+    step: int = 0
+
+    def copy(self):
+        return State(self.x.copy(), self.v.copy(), self.m.copy(), self.u.copy(), self.ids.copy(),
+                     None if self.box is None else self.box.copy(), self.t, self.step)
+
+
+def conserved(state):
+    """Mass, momentum (D,), kinetic, internal and total energy."""
+    m = state.m
+    ekin = 0.5 * float(np.sum(m[:, None] * state.v**2))
+    eint = float(np.sum(m * state.u))
+    return {"mass": float(m.sum()), "momentum": (m[:, None] * state.v).sum(axis=0),
+            "kinetic": ekin, "internal": eint, "total": ekin + eint}
+
+
+class Integrator:
+    """KDK leapfrog driving one hydro scheme; the geometry at the current positions is cached."""
+
+    def __init__(self, scheme, cfl=0.3, dt_min=1e-12, dt_max=np.inf):
+        self.scheme = scheme
+        self.cfl = float(cfl)
+        self.dt_min = float(dt_min)
+        self.dt_max = float(dt_max)
+        self._geo = None
+        self._geo_key = None
+
+    def geometry(self, state):
+        key = (state.step, state.t)
+        if self._geo is None or self._geo_key != key:
+            self._geo = self.scheme.geometry(state.x, state.m, state.box)
+            self._geo_key = key
+        return self._geo
+
+    def timestep(self, state):
+        """CFL condition dt = C min_i l_i / v_sig,i, limited by dt_max."""
+        geo = self.geometry(state)
+        vsig = self.scheme.signal_speed(geo, state.u, state.v)
+        with np.errstate(divide="ignore"):
+            dt = self.cfl * float(np.min(geo.lengths / vsig))
+        return min(dt, self.dt_max)
+
+    def _kick(self, geo, u, v, m, h, v_visc):
+        F, work = self.scheme.forces(geo, u, v_visc)
+        v_new = v + F * (h / m)[:, None]
+        du = self.scheme.heating(geo, work, 0.5 * (v + v_new)) * (h / m)
+        return v_new, u + du, F
+
+    def step(self, state, dt):
+        """Advance the state by dt in place (kick, drift, re-triangulate, kick)."""
+        if not dt >= self.dt_min:
+            raise TimeStepError(f"time step {dt:.3e} fell below dt_min = {self.dt_min:.3e} at t = {state.t:.6g}")
+        h = 0.5 * dt
+        m = state.m
+        geo = self.geometry(state)
+        v1, u1, F = self._kick(geo, state.u, state.v, m, h, state.v)
+        x = state.x + v1 * dt
+        if state.box is not None:
+            x = np.mod(x, state.box)
+            x[x >= state.box] = 0.0  # np.mod can round up to the box size
+        geo2 = self.scheme.geometry(x, m, state.box)
+        v_pred = v1 + F * (h / m)[:, None]
+        v2, u2, _ = self._kick(geo2, u1, v1, m, h, v_pred)
+        state.x, state.v, state.u = x, v2, u2
+        state.t += dt
+        state.step += 1
+        self._geo, self._geo_key = geo2, (state.step, state.t)
+        bad = ~(np.isfinite(state.u).all() and np.isfinite(state.v).all())
+        if bad:
+            raise FloatingPointError(f"NaN or inf in the particle state after step {state.step} (t = {state.t:.6g})")
+        return geo2

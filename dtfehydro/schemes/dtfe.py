@@ -1,0 +1,143 @@
+"""DTFE particle hydrodynamics (paper Sect. 4).
+
+Density rho_i = (D+1) m_i / W_i (Eq. 4). Forces from the Lagrangian (Eq. 6-9) with the particle mass
+restored and the exact simplex-volume gradients (physics.md §0):
+
+    m_i dv_i/dt = 1/(D+1) sum_{m∋i} P(T_m) dV_m/dx_i ,  P(T_m) = sum_{j∈m} P_j + (D+1) q_m
+
+and the energy equation that makes the pair exactly conservative,
+
+    m_i du_i/dt = -1/(D+1) sum_{m∋i} (P_i + q_m) dV_m/dt ,  dV_m/dt = sum_{k∈m} dV_m/dx_k . v_k .
+
+q_m is a von Neumann-Richtmyer quadratic plus a linear (Landshoff) viscosity on compressing simplices
+(physics.md §7), built from exact volume rates:
+
+    q_m = rho_m [C2 (l_m div)^2 - C1 c_m l_m div]  if dV_m/dt < 0 and div < 0, else 0,
+
+with the compression rate div and length l_m of the simplex's vertex cells (see viscous_pressure).
+
+It vanishes for uniform expansion (div > 0) and rigid motion (dV_m/dt = 0), and its heating
+-q_m dV_m/dt/(D+1) is never negative.
+"""
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..dtfe import contiguous_volumes
+from ..geometry import volume_gradients
+from ..tessellation import delaunay
+
+
+@dataclass
+class DTFEGeometry:
+    """Everything the scheme derives from the positions alone (one tessellation per step)."""
+
+    tess: object
+    volumes: np.ndarray     # V_m (M,)
+    gradients: np.ndarray   # dV_m/dx_k (M, D+1, D)
+    W: np.ndarray           # contiguous Voronoi volumes W_i (N,)
+    density: np.ndarray     # rho_i (N,)
+
+    @property
+    def n_elements(self):
+        """Number of simplices (reported per step)."""
+        return len(self.tess.simplices)
+
+    @property
+    def lengths(self):
+        """Per-particle length (W_i/(D+1))^(1/D) used by the time-step criterion."""
+        d = self.tess.dim
+        return (self.W / (d + 1)) ** (1.0 / d)
+
+
+def _scatter(simplices, weights, n):
+    """sum over simplices m∋i of weights[m, k] for vertex k = i; weights (M, D+1) or (M, D+1, D)."""
+    flat = simplices.ravel()
+    if weights.ndim == 2:
+        return np.bincount(flat, weights=weights.ravel(), minlength=n)
+    d = weights.shape[2]
+    w = weights.reshape(-1, d)
+    return np.stack([np.bincount(flat, weights=w[:, k], minlength=n) for k in range(d)], axis=1)
+
+
+class DTFEScheme:
+    """DTFE hydro scheme: geometry, forces and the compatible energy equation."""
+
+    name = "dtfe"
+
+    def __init__(self, gamma, viscosity_C1=0.25, viscosity_C2=1.0):
+        self.gamma = float(gamma)
+        self.C1 = float(viscosity_C1)
+        self.C2 = float(viscosity_C2)
+        self._margin = None  # last verified ghost margin: the next step's first guess
+
+    def geometry(self, x, m, box):
+        """Re-triangulate and compute volumes, gradients, W_i and the DTFE densities.
+
+        The tessellation is returned in canonical order, so the margin guess never changes the result.
+        """
+        tess = delaunay(x, box, check=False, margin=self._margin)
+        self._margin = tess.margin if box is not None else None
+        vol, grad = volume_gradients(tess.vertex_coordinates(x))
+        W = contiguous_volumes(tess, x, volumes=vol)
+        return DTFEGeometry(tess, vol, grad, W, (tess.dim + 1) * m / W)
+
+    def pressure(self, geo, u):
+        return (self.gamma - 1.0) * geo.density * u
+
+    def sound_speed(self, geo, u):
+        return np.sqrt(self.gamma * (self.gamma - 1.0) * np.maximum(u, 0.0))
+
+    def volume_rates(self, geo, v):
+        """dV_m/dt for velocities v (Eq. in physics.md §0)."""
+        return np.einsum("mkd,mkd->m", geo.gradients, v[geo.tess.simplices])
+
+    def vertex_divergence(self, geo, rate):
+        """(div v)_i = (dW_i/dt) / W_i, the compression rate of each particle's contiguous Voronoi cell."""
+        simp = geo.tess.simplices
+        return _scatter(simp, np.repeat(rate[:, None], simp.shape[1], axis=1), len(geo.W)) / geo.W
+
+    def viscous_pressure(self, geo, u, v):
+        """q_m >= 0 on compressing simplices (von Neumann-Richtmyer + linear term), zero elsewhere.
+
+        The compression rate and length of a simplex are taken from its vertices' contiguous Voronoi
+        cells, (div v)_m = sum_k dW_k/dt / sum_k W_k and l_m = mean_k (W_k/(D+1))^(1/D), because the
+        simplex's own dV_m/dt / V_m is ill-conditioned for the flat "sliver" simplices of 3D
+        tessellations. q_m is switched on only where the simplex itself compresses (dV_m/dt < 0), so
+        its heating -q_m dV_m/dt/(D+1) is never negative.
+        """
+        simp = geo.tess.simplices
+        rate = self.volume_rates(geo, v)
+        dW = self.vertex_divergence(geo, rate) * geo.W
+        div = dW[simp].sum(axis=1) / geo.W[simp].sum(axis=1)
+        comp = np.where(rate < 0.0, np.minimum(geo.lengths[simp].mean(axis=1) * div, 0.0), 0.0)
+        rho_m = geo.density[simp].mean(axis=1)
+        c_m = self.sound_speed(geo, u)[simp].mean(axis=1)
+        return rho_m * (self.C2 * comp**2 - self.C1 * c_m * comp)
+
+    def forces(self, geo, u, v):
+        """F_i = m_i dv_i/dt (Eq. 9 with viscosity); returns (F, work) where work holds what the
+        energy equation needs (vertex pressures and q_m) so the pair conserves energy exactly."""
+        d = geo.tess.dim
+        simp = geo.tess.simplices
+        P = self.pressure(geo, u)
+        q = self.viscous_pressure(geo, u, v)
+        PT = P[simp].sum(axis=1) + (d + 1) * q
+        F = _scatter(simp, (PT / (d + 1))[:, None, None] * geo.gradients, len(u))
+        return F, (P, q)
+
+    def heating(self, geo, work, v):
+        """m_i du_i/dt = -1/(D+1) sum_{m∋i} (P_i + q_m) dV_m/dt, evaluated with velocities v."""
+        P, q = work
+        d = geo.tess.dim
+        simp = geo.tess.simplices
+        rate = self.volume_rates(geo, v)
+        n = len(P)
+        A = _scatter(simp, np.repeat(rate[:, None], d + 1, axis=1), n)
+        Q = _scatter(simp, np.repeat((q * rate)[:, None], d + 1, axis=1), n)
+        return -(P * A + Q) / (d + 1)
+
+    def signal_speed(self, geo, u, v):
+        """Per-particle signal speed: c_i (1 + C1) + 2 C2 l_i max(0, -(div v)_i)."""
+        div = self.vertex_divergence(geo, self.volume_rates(geo, v))
+        return self.sound_speed(geo, u) * (1.0 + self.C1) + 2.0 * self.C2 * geo.lengths * np.maximum(-div, 0.0)

@@ -1,0 +1,232 @@
+"""SPH density estimates: adaptive smoothing lengths and the Hernquist & Katz (1989) density.
+
+This is the SPH comparison mode of Pelupessy, Schaap & van de Weygaert (2003, A&A 403, 389):
+the density is paper Eq. 2, the HK89 symmetrised sum (physics.md section 5)::
+
+    rho_i = sum_j m_j * 0.5 * [ W(r_ij, h_i) + W(r_ij, h_j) ]        (self term j = i included)
+
+with the M4 kernel of :mod:`dtfehydro.kernels` in the Monaghan convention (support radius 2h) and
+h_i set so that a fixed number of particles (counting i itself) lies inside 2 h_i.
+
+Periodic boxes use the minimum-image convention (scipy ``cKDTree(boxsize=...)``); every pair is
+counted once, at its minimum-image distance.
+"""
+
+import math
+
+import numpy as np
+from numba import njit
+from scipy.spatial import cKDTree
+
+from .kernels import m4_kernel, m4_w
+from .validation import check_particles
+
+__all__ = ["DEFAULT_NEIGHBOURS", "smoothing_lengths", "sph_density", "sph_field"]
+
+#: Neighbour numbers N_s inside 2h, counting the particle itself (physics.md section 5; 40 in 3D as
+#: in the paper; 14 and 5 are the 2D/1D numbers at the same R/dx = 2.12).
+DEFAULT_NEIGHBOURS = {1: 5, 2: 14, 3: 40}
+
+
+# --------------------------------------------------------------------------------------------
+# input handling
+# --------------------------------------------------------------------------------------------
+def _n_neighbours(n_neighbours, dim, npart):
+    if dim not in DEFAULT_NEIGHBOURS:
+        raise ValueError(f"positions must have D = 1, 2 or 3 columns, got D = {dim}")
+    n = DEFAULT_NEIGHBOURS[dim] if n_neighbours is None else n_neighbours
+    if isinstance(n, bool) or not np.isscalar(n) or int(n) != n or int(n) < 1:
+        raise ValueError(f"n_neighbours must be a positive integer, got {n_neighbours!r}")
+    n = int(n)
+    if npart < n + 1:
+        raise ValueError(
+            f"need at least n_neighbours + 1 = {n + 1} particles to set h, got {npart}")
+    return n
+
+
+def _knn_smoothing(pos, box, n):
+    """k-NN query with k = n + 1; returns h, tree, distances and indices of the n inner neighbours."""
+    tree = cKDTree(pos, boxsize=box)
+    dist, idx = tree.query(pos, k=n + 1, workers=-1)
+    # column 0 is the particle itself (distance 0); columns n-1 and n are the n-th and (n+1)-th.
+    support = 0.5 * (dist[:, n - 1] + dist[:, n])
+    if box is not None and np.any(support > 0.5 * np.min(box)):
+        raise ValueError(
+            "kernel support 2h exceeds half the periodic box "
+            f"(max 2h = {support.max():.4g}, min(box)/2 = {0.5 * np.min(box):.4g}); "
+            "use more particles or fewer neighbours")
+    if np.any(support <= 0.0):
+        raise ValueError("zero smoothing length: more than n_neighbours coincident particles")
+    return 0.5 * support, tree, dist[:, :n], idx[:, :n]
+
+
+# --------------------------------------------------------------------------------------------
+# public API
+# --------------------------------------------------------------------------------------------
+def smoothing_lengths(positions, box=None, n_neighbours=None):
+    """Smoothing lengths h_i (Monaghan h, support 2h) with exactly N_s particles inside 2 h_i.
+
+    N_s = ``n_neighbours`` (default :data:`DEFAULT_NEIGHBOURS`) counts particle i itself.
+    2 h_i is the midpoint between the distances to the N_s-th and (N_s+1)-th nearest particle
+    (self = 1st), from a single ``cKDTree`` k-NN query (``boxsize=box`` for periodic boxes).
+
+    This is the fixed point of the HK89 / TreeSPH update h <- h/2 [1 + (N_s/N_i)^(1/D)], N_i the
+    count inside 2h: the iteration stops exactly when N_i = N_s, i.e. for any 2h in
+    (d_{N_s}, d_{N_s+1}]; we take the midpoint of that interval, reached in one query.  The count
+    is exact whenever d_{N_s} < d_{N_s+1} (always, for generic positions; on a perfect lattice a
+    tie puts the tied shell exactly at r = 2h, where W = 0).
+
+    ``box``: None (open) or the periodic box, scalar or length-D; positions must lie in [0, box).
+    Returns ``(h, tree)``: float64 array (N,) and the ``cKDTree`` built on the positions.
+    """
+    pos, _, box = check_particles(positions, None, box)
+    n = _n_neighbours(n_neighbours, pos.shape[1], pos.shape[0])
+    h, tree, _, _ = _knn_smoothing(pos, box, n)
+    return h, tree
+
+
+def sph_density(positions, masses, box=None, n_neighbours=None):
+    """Hernquist & Katz (1989) symmetrised SPH density, paper Eq. 2.
+
+    rho_i = sum_j m_j * 0.5 [W(r_ij, h_i) + W(r_ij, h_j)], self term included, M4 kernel, h_i from
+    :func:`smoothing_lengths`.  Computed exactly from the k-NN lists: for every i and every j in
+    kNN(i) (= all j with r_ij < 2 h_i, i itself included) we add 0.5 m_j W(r_ij, h_i) to rho_i
+    ("gather") and 0.5 m_i W(r_ij, h_i) to rho_j ("scatter").  Since W(r, h) = 0 for r >= 2h, this
+    is the full symmetric sum over all pairs with r_ij < 2 max(h_i, h_j).
+
+    ``masses`` may be a scalar (equal masses).  Returns ``(rho, h)`` with h in the Monaghan
+    convention (support 2h).
+    """
+    pos, m, box = check_particles(positions, masses, box)
+    npart, dim = pos.shape
+    n = _n_neighbours(n_neighbours, dim, npart)
+    h, _, dist, idx = _knn_smoothing(pos, box, n)
+    w = m4_kernel(dist, h[:, None], dim)                       # W(r_ij, h_i), shape (N, n)
+    gather = (w * m[idx]).sum(axis=1)
+    scatter = np.bincount(idx.ravel(), weights=(w * m[:, None]).ravel(), minlength=npart)
+    return 0.5 * (gather + scatter), h
+
+
+def sph_field(positions, masses, rho, h, points, box=None, *, quantity=None):
+    """SPH estimate at arbitrary points x (slice maps, paper Fig. 1), scatter interpretation.
+
+    Default: the density rho(x) = sum_j m_j W(|x - x_j|, h_j).  With ``quantity`` = A_j (N,) it
+    returns the interpolant A(x) = sum_j (m_j / rho_j) A_j W(|x - x_j|, h_j) (this is where ``rho``
+    is used; for the density it is only shape-checked).
+
+    ``points`` has shape (..., D) (for D = 1 also plain coordinates of any shape); the result has
+    the leading shape.  In a periodic ``box`` points are wrapped into the box and distances use
+    the minimum image.  Exact (no truncation beyond the kernel support); implemented as a particle
+    loop over a cell list of the points, so cost ~ sum_j (number of points within 2 h_j).
+    """
+    pos, m, box = check_particles(positions, masses, box)
+    npart, dim = pos.shape
+    h = np.asarray(h, dtype=np.float64)
+    rho = np.asarray(rho, dtype=np.float64)
+    if h.shape != (npart,) or not np.all(np.isfinite(h)) or not np.all(h > 0.0):
+        raise ValueError(f"h must be a finite, positive array of shape ({npart},)")
+    if rho.shape != (npart,) or not np.all(np.isfinite(rho)) or not np.all(rho > 0.0):
+        raise ValueError(f"rho must be a finite, positive array of shape ({npart},)")
+    if quantity is None:
+        weight = m
+    else:
+        a = np.asarray(quantity, dtype=np.float64)
+        if a.shape != (npart,) or not np.all(np.isfinite(a)):
+            raise ValueError(f"quantity must be a finite array of shape ({npart},)")
+        weight = m / rho * a
+
+    pts = np.asarray(points, dtype=np.float64)
+    if dim == 1 and (pts.ndim == 0 or pts.shape[-1] != 1):
+        pts = pts[..., None]
+    if pts.ndim < 1 or pts.shape[-1] != dim:
+        raise ValueError(f"points must have shape (..., {dim}), got {np.shape(points)}")
+    out_shape = pts.shape[:-1]
+    pts = pts.reshape(-1, dim)
+    if not np.all(np.isfinite(pts)):
+        raise ValueError("points contain NaN or inf")
+    if pts.shape[0] == 0:
+        return np.zeros(out_shape)
+    if box is not None:
+        pts = np.mod(pts, box)
+
+    # pad everything to 3 dimensions (extra dims: coordinate 0, one cell, not periodic)
+    p3 = np.zeros((pts.shape[0], 3))
+    p3[:, :dim] = pts
+    x3 = np.zeros((npart, 3))
+    x3[:, :dim] = pos
+    periodic = np.zeros(3, dtype=np.bool_)
+    box3 = np.ones(3)
+    origin = np.zeros(3)
+    extent = np.zeros(3)
+    if box is not None:
+        periodic[:dim] = True
+        box3[:dim] = box
+        extent[:dim] = box
+    else:
+        origin[:dim] = pts.min(axis=0)
+        extent[:dim] = pts.max(axis=0) - origin[:dim]
+
+    # cell list of the points, cell size ~ median kernel support, at most ~4M cells
+    target = 2.0 * float(np.median(h))
+    ncell = np.ones(3, dtype=np.int64)
+    ncell[:dim] = np.maximum(1, np.floor(extent[:dim] / target)).astype(np.int64)
+    max_cells = 1 << 22
+    while np.prod(ncell) > max_cells:
+        ncell = np.maximum(1, ncell // 2)
+    cs = np.where(extent > 0.0, extent / ncell, target)   # flat dims (e.g. a slice): one cell
+    cidx = np.floor((p3 - origin) / cs).astype(np.int64)
+    cidx = np.clip(cidx, 0, ncell - 1)
+    flat = (cidx[:, 0] * ncell[1] + cidx[:, 1]) * ncell[2] + cidx[:, 2]
+    order = np.argsort(flat, kind="stable").astype(np.int64)
+    cell_start = np.zeros(int(np.prod(ncell)) + 1, dtype=np.int64)
+    np.cumsum(np.bincount(flat, minlength=cell_start.size - 1), out=cell_start[1:])
+
+    out = np.zeros(p3.shape[0])
+    _scatter_field(x3, weight, h, p3, dim, periodic, box3, origin, cs, ncell,
+                   cell_start, order, out)
+    return out.reshape(out_shape)
+
+
+@njit(cache=True)
+def _cell_range(x, s, origin, cs, n, periodic):
+    """Cell index range [lo, hi] (unwrapped if periodic) covering [x - s, x + s]."""
+    lo = int(math.floor((x - s - origin) / cs))
+    hi = int(math.floor((x + s - origin) / cs))
+    if periodic:
+        if hi - lo + 1 >= n:
+            lo = 0
+            hi = n - 1
+    else:
+        if lo < 0:
+            lo = 0
+        if hi > n - 1:
+            hi = n - 1
+    return lo, hi
+
+
+@njit(cache=True)
+def _scatter_field(x, weight, h, pts, dim, periodic, box, origin, cs, ncell,
+                   cell_start, order, out):
+    """out[p] += weight_j W(|pts_p - x_j|, h_j) for all points within 2 h_j of particle j."""
+    for j in range(x.shape[0]):
+        s = 2.0 * h[j]
+        s2 = s * s
+        lo0, hi0 = _cell_range(x[j, 0], s, origin[0], cs[0], ncell[0], periodic[0])
+        lo1, hi1 = _cell_range(x[j, 1], s, origin[1], cs[1], ncell[1], periodic[1])
+        lo2, hi2 = _cell_range(x[j, 2], s, origin[2], cs[2], ncell[2], periodic[2])
+        for c0 in range(lo0, hi0 + 1):
+            cc0 = c0 % ncell[0]
+            for c1 in range(lo1, hi1 + 1):
+                cc1 = c1 % ncell[1]
+                for c2 in range(lo2, hi2 + 1):
+                    c = (cc0 * ncell[1] + cc1) * ncell[2] + (c2 % ncell[2])
+                    for k in range(cell_start[c], cell_start[c + 1]):
+                        p = order[k]
+                        r2 = 0.0
+                        for d in range(3):
+                            dx = pts[p, d] - x[j, d]
+                            if periodic[d]:
+                                dx -= box[d] * math.floor(dx / box[d] + 0.5)
+                            r2 += dx * dx
+                        if r2 < s2:
+                            out[p] += weight[j] * m4_w(math.sqrt(r2), h[j], dim)

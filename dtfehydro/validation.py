@@ -1,0 +1,94 @@
+"""Checks on particle data shared by every public entry point.
+
+Every problem raises :class:`ValueError` with a one-line message that names the count and the first
+offending particle indices, so the command line can report it and exit with code 2.
+"""
+import numpy as np
+
+_SHOW = 5
+
+
+def _first(mask):
+    idx = np.flatnonzero(mask)
+    more = "" if idx.size <= _SHOW else ", ..."
+    return f"{idx.size} particle(s) (first indices: {', '.join(map(str, idx[:_SHOW]))}{more})"
+
+
+def as_box(box, dim):
+    """Periodic box side lengths as a float64 (D,) array, or None for an open set."""
+    if box is None:
+        return None
+    b = np.asarray(box, dtype=np.float64)
+    if b.ndim == 0:
+        b = np.full(dim, float(b))
+    if b.shape != (dim,):
+        raise ValueError(f"box must be a scalar or have {dim} entries for {dim}D positions, got shape {b.shape}")
+    if not np.all(np.isfinite(b)) or np.any(b <= 0):
+        raise ValueError(f"box side lengths must be finite and positive, got {b.tolist()}")
+    return b
+
+
+def check_positions(positions, box=None):
+    """Validate positions of shape (N, D), D = 1, 2, 3; return (float64 array, box array or None)."""
+    x = np.asarray(positions, dtype=np.float64)
+    if x.ndim == 1:
+        x = x[:, None]
+    if x.ndim != 2 or x.shape[1] not in (1, 2, 3):
+        raise ValueError(f"positions must have shape (N, D) with D = 1, 2 or 3, got shape {np.shape(positions)}")
+    if x.shape[0] == 0:
+        raise ValueError("no particles: positions is empty")
+    bad = ~np.all(np.isfinite(x), axis=1)
+    if bad.any():
+        raise ValueError(f"positions contain NaN or inf for {_first(bad)}")
+    b = as_box(box, x.shape[1])
+    if b is not None:
+        out = np.any((x < 0) | (x >= b), axis=1)
+        if out.any():
+            raise ValueError(f"{_first(out)} lie outside the periodic box [0, {b.tolist()})")
+    return x, b
+
+
+def check_duplicates(x):
+    """Raise if two particles share a position (they would give a degenerate tessellation)."""
+    order = np.lexsort(x.T[::-1])
+    xs = x[order]
+    same = np.all(xs[1:] == xs[:-1], axis=1)
+    if same.any():
+        dup = np.zeros(len(x), dtype=bool)
+        dup[order[1:][same]] = True
+        raise ValueError(f"duplicate positions: {_first(dup)} coincide with another particle")
+
+
+def check_particles(positions, masses=None, box=None, *, duplicates=True):
+    """Validate particle positions, masses and box.
+
+    Returns ``(positions (N, D) float64, masses (N,) float64, box (D,) float64 or None)``.
+    A scalar mass is broadcast to all particles; ``masses=None`` gives unit masses.
+    """
+    x, b = check_positions(positions, box)
+    n = x.shape[0]
+    if masses is None:
+        m = np.ones(n)
+    else:
+        m = np.asarray(masses, dtype=np.float64)
+        if m.ndim == 0:
+            m = np.full(n, float(m))
+        if m.shape != (n,):
+            raise ValueError(f"masses must have shape ({n},) to match positions, got {m.shape}")
+        bad = ~np.isfinite(m) | (m <= 0)
+        if bad.any():
+            raise ValueError(f"masses must be finite and positive: {_first(bad)} are not")
+    if duplicates:
+        check_duplicates(x)
+    return x, m, b
+
+
+def check_field(values, n, name):
+    """Validate a per-particle array of length n (finite values)."""
+    v = np.asarray(values, dtype=np.float64)
+    if v.shape[:1] != (n,):
+        raise ValueError(f"{name} must have {n} entries to match the particles, got shape {v.shape}")
+    bad = ~np.all(np.isfinite(v.reshape(n, -1)), axis=1)
+    if bad.any():
+        raise ValueError(f"{name} contains NaN or inf for {_first(bad)}")
+    return v

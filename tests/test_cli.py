@@ -1,0 +1,122 @@
+"""Command line and config: every subcommand has --help, bad input exits 2 with one line per problem."""
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import yaml
+
+from dtfehydro.cli import main
+from dtfehydro.config import ConfigError, load_config
+from dtfehydro.snapshot import read_snapshot, write_snapshot
+
+COMMANDS = ["run", "sod-compare", "density", "compare", "ics", "ics synthetic", "ics glass", "bench",
+            "bench density"]
+
+
+def _cli(*args):
+    return subprocess.run([sys.executable, "-m", "dtfehydro.cli", *args], capture_output=True, text=True)
+
+
+def test_help_lists_everything():
+    out = _cli("--help")
+    assert out.returncode == 0
+    for cmd in ("run", "sod-compare", "density", "compare", "ics", "bench"):
+        assert cmd in out.stdout
+
+
+@pytest.mark.parametrize("cmd", COMMANDS)
+def test_subcommand_help(cmd, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(cmd.split() + ["--help"])
+    assert exc.value.code == 0
+    assert "usage" in capsys.readouterr().out
+
+
+def _write(tmp_path, cfg):
+    path = tmp_path / "c.yaml"
+    path.write_text(yaml.safe_dump(cfg) if isinstance(cfg, dict) else cfg)
+    return str(path)
+
+
+BASE = {"MetaData": {"run_name": "t"}, "TimeIntegration": {"time_end": 0.01},
+        "InitialConditions": {"generator": "sod_1d", "parameters": {"n": 50}}, "Snapshots": {"delta_time": 0.01}}
+
+
+def test_config_errors_reported_at_once(tmp_path):
+    cfg = yaml.safe_load(yaml.safe_dump(BASE))
+    cfg["TimeIntegration"].update(CFL_condtion=0.2, CFL_condition=2.0, dt_min="1e-7", time_begin=1.0)
+    cfg["Hydro"] = {"scheme": "spk", "adiabatic_index": "abc"}
+    cfg["Snapshot"] = {}
+    with pytest.raises(ConfigError) as exc:
+        load_config(_write(tmp_path, cfg))
+    msg = str(exc.value).splitlines()
+    text = "\n".join(msg)
+    assert "unknown key 'CFL_condtion' (did you mean 'CFL_condition'?)" in text
+    assert "CFL_condition: must be in (0, 1]" in text
+    assert "unknown section 'Snapshot' (did you mean 'Snapshots'?)" in text
+    assert "scheme: must be one of dtfe" in text
+    assert "adiabatic_index: expected a number" in text
+    assert "time_end must be larger than time_begin" in text
+    assert "dt_min" not in text  # SWIFT-style 1e-7 (a string to PyYAML) is accepted
+    assert len(msg) == 6
+
+
+def test_overrides_and_defaults(tmp_path):
+    cfg = load_config(_write(tmp_path, BASE), ["InitialConditions:parameters:n:64", "Hydro:viscosity_C2:2"])
+    assert cfg["InitialConditions"]["parameters"]["n"] == 64
+    assert cfg["Hydro"]["viscosity_C2"] == 2.0 and cfg["TimeIntegration"]["CFL_condition"] == 0.3
+    with pytest.raises(ConfigError, match="unknown key 'nn'"):
+        load_config(_write(tmp_path, BASE), ["InitialConditions:parameters:nn:64"])
+
+
+@pytest.mark.parametrize("content, needle", [
+    ("MetaData: [unclosed", "malformed YAML"),
+    ("- a\n- b\n", "mapping of sections"),
+    (yaml.safe_dump({**BASE, "Snapshots": {}}), "missing required key 'delta_time'"),
+    (yaml.safe_dump({**BASE, "InitialConditions": {"generator": "sod1d"}}), "did you mean 'sod_1d'"),
+    (yaml.safe_dump({**BASE, "InitialConditions": {"file_name": "/nonexistent/ics.hdf5"}}), "cannot read snapshot"),
+])
+def test_bad_configs_exit_2_without_traceback(tmp_path, content, needle):
+    out = _cli("run", _write(tmp_path, content), "--output-dir", str(tmp_path / "out"))
+    assert out.returncode == 2, out.stderr
+    assert needle in out.stderr and "Traceback" not in out.stderr
+
+
+def test_bad_particle_files_exit_2(tmp_path):
+    rng = np.random.default_rng(0)
+    x = rng.random((50, 3))
+    x[7] = x[3]
+    write_snapshot(tmp_path / "dup.hdf5", positions=x, masses=1.0, box=1.0)
+    out = _cli("density", str(tmp_path / "dup.hdf5"))
+    assert out.returncode == 2 and "duplicate positions" in out.stderr and "Traceback" not in out.stderr
+    (tmp_path / "junk.hdf5").write_bytes(b"not an hdf5 file")
+    out = _cli("density", str(tmp_path / "junk.hdf5"))
+    assert out.returncode == 2 and "junk.hdf5" in out.stderr and "Traceback" not in out.stderr
+
+
+def test_run_density_and_sod_compare(tmp_path):
+    """A tiny Sod run through the CLI, its outputs, then density and sod-compare on the result."""
+    cfg = _write(tmp_path, {**BASE, "TimeIntegration": {"time_end": 0.02}})
+    run_dir = tmp_path / "run"
+    assert main(["run", cfg, "--output-dir", str(run_dir)]) == 0
+    for name in ("used_parameters.yml", "run.log", "timesteps.txt", "statistics.txt", "snapshot_0000.hdf5",
+                 "snapshot_0002.hdf5"):
+        assert (run_dir / name).exists(), name
+    assert yaml.safe_load((run_dir / "used_parameters.yml").read_text())["Hydro"]["scheme"] == "dtfe"
+    snap = read_snapshot(run_dir / "snapshot_0002.hdf5")
+    assert snap.time == 0.02 and snap.smoothing_length is not None
+    out = _cli("sod-compare", str(run_dir), "--json")
+    assert out.returncode == 0, out.stderr
+    res = json.loads(out.stdout)
+    assert res["runs"][0]["l1"]["density"] < 0.05 and (run_dir / "sod_compare.png").stat().st_size > 0
+    out = _cli("density", str(run_dir / "snapshot_0002.hdf5"), "--method", "both", "-o", str(tmp_path / "d.hdf5"))
+    assert out.returncode == 0, out.stderr
+    d = read_snapshot(tmp_path / "d.hdf5")
+    assert {"DTFEDensity", "SPHDensity"} <= set(d.extra) and np.all(d.smoothing_length > 0)
+
+
+def test_dry_run(tmp_path):
+    out = _cli("run", _write(tmp_path, BASE), "--dry-run", "--output-dir", str(tmp_path / "x"))
+    assert out.returncode == 0 and "valid" in out.stdout and not (tmp_path / "x").exists()

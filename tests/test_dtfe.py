@@ -1,0 +1,164 @@
+"""DTFE tessellation, densities and interpolation (paper Eq. 3-5)."""
+import itertools
+
+import numpy as np
+import pytest
+from scipy.spatial import Delaunay
+
+from dtfehydro import delaunay, dtfe_density, dtfe_field, dtfe_interpolate, dtfe_slice
+from dtfehydro.dtfe import dtfe_grid
+from dtfehydro.ics.glass import make_glass
+from dtfehydro.geometry import circumspheres
+
+
+def _clustered(rng, n, d):
+    """Points in a few tight Gaussian clumps plus a uniform background (contrast ~1e3)."""
+    centres = rng.random((5, d))
+    k = rng.integers(0, 6, n)
+    x = rng.random((n, d))
+    clump = k < 5
+    x[clump] = centres[k[clump]] + 0.02 * rng.standard_normal((clump.sum(), d))
+    return np.mod(x, 1.0)
+
+
+def _sets(d):
+    rng = np.random.default_rng(10 + d)
+    n = {1: 3000, 2: 3000, 3: 3000}[d]
+    glass, _ = make_glass(500 if d > 1 else 200, d, seed=d, max_steps=30)
+    return {"random": rng.random((n, d)), "clustered": _clustered(rng, n, d), "glass": glass.positions}
+
+
+@pytest.mark.parametrize("d", [1, 2, 3])
+def test_volume_identity(d):
+    """sum_i m_i / rho_i = V_box to 1e-12 (each simplex is counted D+1 times, physics.md §0)."""
+    rng = np.random.default_rng(d)
+    for name, x in _sets(d).items():
+        for box in (1.0, np.array([1.0, 0.7, 1.3][:d]) if d > 1 else 1.0):
+            xb = x * box
+            m = rng.uniform(0.5, 2.0, len(x))
+            rho = dtfe_density(xb, m, box)
+            vbox = float(np.prod(np.broadcast_to(box, (d,))))
+            assert abs(np.sum(m / rho) / vbox - 1.0) < 1e-12, name
+
+
+@pytest.mark.parametrize("d", [2, 3])
+def test_periodic_simplices_are_delaunay(d):
+    """Every kept simplex has an empty circumsphere w.r.t. all periodic images (brute force)."""
+    rng = np.random.default_rng(3)
+    x = _clustered(rng, 300, d)
+    tess = delaunay(x, 1.0)
+    vx = tess.vertex_coordinates(x)
+    cen, rad = circumspheres(vx)
+    shifts = np.array(list(itertools.product((-1, 0, 1), repeat=d)), dtype=float)
+    images = (x[None, :, :] + shifts[:, None, :]).reshape(-1, d)
+    dist = np.linalg.norm(images[None, :, :] - cen[:, None, :], axis=2)
+    assert np.all(dist >= rad[:, None] * (1 - 1e-9))
+    # and the set equals the real-particle part of a brute-force 3^D tiling
+    tri = Delaunay(images)
+    orig = np.tile(np.arange(len(x)), len(shifts))
+    c2, _ = circumspheres(images[tri.simplices])
+    inbox = np.all((c2 >= 0) & (c2 < 1), axis=1)
+    brute = {tuple(sorted(s)) for s in orig[tri.simplices[inbox]]}
+    ours = {tuple(sorted(s)) for s in tess.simplices}
+    assert ours == brute
+
+
+@pytest.mark.parametrize("d", [1, 2, 3])
+def test_translation_invariance(d):
+    """Translating every particle by a random vector modulo the box leaves rho unchanged (1e-10)."""
+    rng = np.random.default_rng(7)
+    glass, _ = make_glass(400, d, seed=1, max_steps=20) if d > 1 else (None, None)
+    x = rng.random((1000, d)) if d == 1 else glass.positions
+    m = rng.uniform(0.5, 2.0, len(x))
+    rho = dtfe_density(x, m, 1.0)
+    for _ in range(3):
+        y = np.mod(x + rng.random(d), 1.0)
+        y[y >= 1.0] = 0.0
+        assert np.max(np.abs(dtfe_density(y, m, 1.0) / rho - 1.0)) < 1e-10
+
+
+@pytest.mark.parametrize("d", [1, 2, 3])
+def test_interpolation_reproduces_linear_functions(d):
+    """dtfe_interpolate (Eq. 5) is exact for linear functions inside the hull (<= 1e-12)."""
+    rng = np.random.default_rng(11)
+    x = rng.random((2000, d))
+    g, c = rng.standard_normal(d), rng.standard_normal()
+    f = x @ g + c
+    pts = 0.1 + 0.8 * rng.random((5000, d))
+    out = dtfe_interpolate(x, f, pts)
+    assert np.all(np.isfinite(out))
+    assert np.max(np.abs(out - (pts @ g + c))) < 1e-12 * max(1.0, np.abs(f).max())
+    # at the particles the interpolant equals the values; outside the hull it is NaN
+    assert np.allclose(dtfe_interpolate(x, f, x[:50]), f[:50], rtol=0, atol=1e-12)
+    assert np.isnan(dtfe_interpolate(x, f, np.full((1, d), 2.0))).all()
+
+
+def test_field_matches_density_at_particles_and_periodic_wrap():
+    rng = np.random.default_rng(5)
+    x = rng.random((2000, 3))
+    rho = dtfe_density(x, 1.0, 1.0)
+    assert np.allclose(dtfe_field(x, 1.0, x[:100], 1.0), rho[:100], rtol=1e-10)
+    p = rng.random((50, 3))
+    assert np.allclose(dtfe_field(x, 1.0, p, 1.0), dtfe_field(x, 1.0, p + np.array([1.0, -2.0, 3.0]), 1.0))
+
+
+def test_slice_and_grid_conserve_mass():
+    """The mean of the interpolated field over a periodic box equals the mean density (within noise)."""
+    rng = np.random.default_rng(2)
+    x = rng.random((4000, 2))
+    img, extent = dtfe_slice(x, 1.0 / 4000, 1.0, npix=128)
+    assert img.shape == (128, 128) and extent == (0.0, 1.0, 0.0, 1.0)
+    assert abs(img.mean() - 1.0) < 0.02
+    grid = dtfe_grid(rng.random((3000, 3)), 1.0 / 3000, 1.0, 24)
+    assert grid.shape == (24, 24, 24) and abs(grid.mean() - 1.0) < 0.03
+
+
+def test_lattice_is_handled_consistently():
+    """Co-spherical lattices: a valid tessellation (volume identity exact, every particle a vertex)."""
+    g = (np.arange(8) + 0.5) / 8
+    for d in (2, 3):
+        x = np.stack(np.meshgrid(*[g] * d, indexing="ij"), -1).reshape(-1, d)
+        rho = dtfe_density(x, 1.0, 1.0)
+        assert abs(np.sum(1.0 / rho) - 1.0) < 1e-12
+        # particles on the box boundary and circumcentres on it (lattice at integer positions)
+        y = np.stack(np.meshgrid(*[np.arange(8) / 8] * d, indexing="ij"), -1).reshape(-1, d)
+        assert abs(np.sum(1.0 / dtfe_density(y, 1.0, 1.0)) - 1.0) < 1e-12
+
+
+def test_open_set_hull_and_volume():
+    rng = np.random.default_rng(4)
+    x = rng.random((1500, 3))
+    tess = delaunay(x)
+    from dtfehydro.geometry import simplex_volumes
+
+    vol = simplex_volumes(tess.vertex_coordinates(x)).sum()
+    from scipy.spatial import ConvexHull
+
+    assert abs(vol / ConvexHull(x).volume - 1.0) < 1e-12
+
+
+@pytest.mark.parametrize("bad, match", [
+    (np.zeros((0, 3)), "empty"),
+    (np.array([[0.1, 0.2, np.nan], [0.3, 0.3, 0.3], [0.5, 0.1, 0.9], [0.2, 0.8, 0.4]]), "NaN"),
+    (np.array([[0.1, 0.2, 0.3]] * 2 + [[0.5, 0.5, 0.5], [0.9, 0.1, 0.4], [0.2, 0.7, 0.1]]), "duplicate"),
+    (np.array([[0.1, 0.2, 1.3], [0.3, 0.3, 0.3], [0.5, 0.1, 0.9], [0.2, 0.8, 0.4]]), "outside"),
+    (np.zeros((5, 4)), "shape"),
+])
+def test_bad_inputs(bad, match):
+    with pytest.raises(ValueError, match=match):
+        dtfe_density(bad, 1.0, 1.0)
+
+
+def test_bad_masses_and_degenerate_open_sets():
+    rng = np.random.default_rng(0)
+    x = rng.random((20, 2))
+    with pytest.raises(ValueError, match="masses"):
+        dtfe_density(x, np.ones(19))
+    with pytest.raises(ValueError, match="positive"):
+        dtfe_density(x, -np.ones(20))
+    line = np.stack([np.linspace(0, 1, 10), np.linspace(0, 2, 10)], axis=1)
+    with pytest.raises(ValueError, match="collinear or coplanar"):
+        dtfe_density(line, 1.0)
+    plane = np.concatenate([rng.random((30, 2)), np.zeros((30, 1))], axis=1)
+    with pytest.raises(ValueError, match="collinear or coplanar"):
+        dtfe_density(plane, 1.0)
