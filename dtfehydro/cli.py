@@ -13,16 +13,44 @@ class UsageError(ValueError):
 
 
 def _cmd_run(args):
+    from . import checkpoint as ckpt
     from .config import load_config
     from .run import Simulation
 
     cfg = load_config(args.config, args.param)
-    sim = Simulation(cfg, output_dir=args.output_dir)
+    if args.restart:
+        run_dir = args.output_dir or os.path.join("runs", cfg["MetaData"]["run_name"])
+        path, problems = ckpt.latest_valid(os.path.join(run_dir, cfg["Restarts"]["subdir"]))
+        for p in problems:
+            print(f"dtfehydro: warning: {p}; using an earlier checkpoint", file=sys.stderr)
+        sim = Simulation.from_checkpoint(path, args.param, output_dir=run_dir)
+        print(f"restarting from {path} (t = {sim.state.t:.6g}, step {sim.state.step})")
+    else:
+        sim = Simulation(cfg, output_dir=args.output_dir)
     if args.dry_run:
         print(f"{args.config}: config and initial conditions are valid ({len(sim.state.m)} particles)")
         return 0
-    snaps = sim.run()
-    print(f"run {sim.run_name}: {sim.state.step} steps to t = {sim.state.t:.6g}; outputs in {sim.dir}")
+    return _finish(sim)
+
+
+def _cmd_restart(args):
+    from .run import Simulation
+
+    sim = Simulation.from_checkpoint(args.checkpoint, args.param, until=args.until, output_dir=args.output_dir)
+    print(f"restarting from {args.checkpoint} (t = {sim.state.t:.6g}, step {sim.state.step})")
+    return _finish(sim)
+
+
+def _finish(sim):
+    from .run import Interrupted
+
+    try:
+        sim.run()
+    except Interrupted as exc:
+        print(f"dtfehydro: {exc}", file=sys.stderr)
+        return 128 + int(exc.signum)
+    cfg = sim.cfg
+    print(f"run {sim.run_name}: step {sim.state.step} at t = {sim.state.t:.6g}; outputs in {sim.dir}")
     if cfg["Analysis"]["sod_compare"]:
         from .sodcompare import compare_runs
 
@@ -112,10 +140,30 @@ def _cmd_ics(args):
     return 0
 
 
-def _cmd_bench(args):
-    from .bench import bench_density
+def _cmd_thermo(args):
+    from .thermo import equilibrium_summary, plot_equilibrium
 
-    result = bench_density(args.n, args.dim, seed=args.seed, npix=args.npix)
+    summary = equilibrium_summary(args.model)
+    out = args.out or f"equilibrium_{args.model}.png"
+    plot_equilibrium(args.model, out)
+    if args.json:
+        print(json.dumps(summary))
+        return 0
+    lo, hi = summary["unstable_n_H"] or (None, None)
+    print(f"model {args.model}: P_max/k = {summary['P_max_over_k']:.5g} K cm^-3, P_min/k = "
+          f"{summary['P_min_over_k']:.5g} K cm^-3, thermally unstable for {lo:.4g} < n_H < {hi:.4g} cm^-3"
+          if lo is not None else f"model {args.model}: no thermally unstable range")
+    print(f"plot: {out}")
+    return 0
+
+
+def _cmd_bench(args):
+    from .bench import bench_density, bench_step
+
+    if args.what == "density":
+        result = bench_density(args.n, args.dim, seed=args.seed, npix=args.npix)
+    else:
+        result = bench_step(args.n, args.dim, steps=args.steps, seed=args.seed)
     if args.json:
         print(json.dumps(result, indent=2))
     else:
@@ -143,7 +191,18 @@ def build_parser():
     r.add_argument("-P", "--param", action="append", default=[], metavar="Section:key:value",
                    help="override a config value (repeatable)")
     r.add_argument("--dry-run", action="store_true", help="validate the config and initial conditions, then stop")
+    r.add_argument("--restart", action="store_true", help="continue from the latest valid checkpoint of the run")
     r.set_defaults(func=_cmd_run)
+
+    rs = sub.add_parser("restart", help="continue a run from a checkpoint",
+                        description="Continue a run from a checkpoint file; the result is bitwise identical to "
+                                    "an uninterrupted run.")
+    rs.add_argument("checkpoint")
+    rs.add_argument("--until", type=float, help="new time_end (to continue a finished run)")
+    rs.add_argument("--output-dir", help="run directory (default: the checkpoint's run directory)")
+    rs.add_argument("-P", "--param", action="append", default=[], metavar="Section:key:value",
+                    help="override a config value (repeatable)")
+    rs.set_defaults(func=_cmd_restart)
 
     s = sub.add_parser("sod-compare", help="compare shock-tube runs with the exact Riemann solution",
                        description="Plot density, velocity, pressure and internal energy of the last snapshot of "
@@ -191,6 +250,18 @@ def build_parser():
             k.add_argument("--max-steps", type=int, default=200)
         k.set_defaults(func=_cmd_ics)
 
+    t = sub.add_parser("thermo", help="interstellar cooling and heating", description="Cooling and heating curves.")
+    tsub = t.add_subparsers(dest="what", required=True, metavar="WHAT")
+    te = tsub.add_parser("equilibrium", help="thermal equilibrium curve T_eq(n_H), P_eq/k(n_H)",
+                         description="Plot the thermal equilibrium curve (T_eq and P_eq/k against n_H, unstable "
+                                     "range marked) and print P_min and P_max.")
+    te.add_argument("--model", choices=("dm72", "ki02"), default="dm72",
+                    help="dm72: Dalgarno & McCray with ionization balance (default); ki02: Koyama & Inutsuka 2002")
+    te.add_argument("--out", help="PNG path (default equilibrium_MODEL.png)")
+    te.add_argument("--json", action="store_true", help="print n_H, T_eq, P_eq_over_k, P_min_over_k, P_max_over_k, "
+                                                         "unstable_n_H as one JSON object")
+    te.set_defaults(func=_cmd_thermo)
+
     b = sub.add_parser("bench", help="benchmarks", description="Benchmarks of the pipeline stages.")
     bsub = b.add_subparsers(dest="what", required=True, metavar="WHAT")
     bd = bsub.add_parser("density", help="DTFE and SPH density pipeline vs the plain-scipy baseline",
@@ -202,6 +273,16 @@ def build_parser():
     bd.add_argument("--seed", type=int, default=0)
     bd.add_argument("--json", action="store_true")
     bd.set_defaults(func=_cmd_bench)
+    bs = bsub.add_parser("step", help="seconds per hydro step of the DTFE and SPH schemes",
+                         description="Wall time per kick-drift-kick step of the DTFE and SPH schemes on the same "
+                                     "uniform random periodic particles (Mach ~0.1 random flow), split into "
+                                     "geometry, forces, energy equation and time step (seconds per step).")
+    bs.add_argument("--n", type=int, default=64000)
+    bs.add_argument("--dim", type=int, choices=(1, 2, 3), default=3)
+    bs.add_argument("--steps", type=int, default=3, help="timed steps per scheme (default 3)")
+    bs.add_argument("--seed", type=int, default=0)
+    bs.add_argument("--json", action="store_true")
+    bs.set_defaults(func=_cmd_bench)
     return p
 
 

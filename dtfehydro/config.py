@@ -27,6 +27,7 @@ class Key:
     check: Any = None       # callable value -> error text or None
     choices: tuple = ()
     doc: str = ""
+    unit: str | None = None  # physical kind (dtfehydro.units.KINDS): "0.6 kpc"-style values are converted
 
 
 def _positive(v):
@@ -45,7 +46,7 @@ def _gamma(v):
     return None if v > 1 else "must be > 1"
 
 
-SCHEMES = ("dtfe",)
+SCHEMES = ("dtfe", "sph")
 
 SCHEMA = {
     "MetaData": {
@@ -59,17 +60,22 @@ SCHEMA = {
         "UnitTemp_in_cgs": Key(float, 1.0, _positive),
     },
     "TimeIntegration": {
-        "time_begin": Key(float, 0.0, _non_negative),
-        "time_end": Key(float, check=_positive),
+        "time_begin": Key(float, 0.0, _non_negative, unit="time"),
+        "time_end": Key(float, check=_positive, unit="time"),
         "CFL_condition": Key(float, 0.3, _cfl),
-        "dt_min": Key(float, 1e-10, _positive),
-        "dt_max": Key(float, 1e30, _positive),
+        "dt_min": Key(float, 1e-10, _positive, unit="time"),
+        "dt_max": Key(float, 1e30, _positive, unit="time"),
     },
     "Hydro": {
         "scheme": Key(str, "dtfe", choices=SCHEMES),
         "adiabatic_index": Key(float, 5.0 / 3.0, _gamma),
         "viscosity_C1": Key(float, 0.25, _non_negative, doc="linear (Landshoff) viscosity coefficient"),
         "viscosity_C2": Key(float, 1.0, _non_negative, doc="quadratic (von Neumann-Richtmyer) coefficient"),
+        "viscosity_alpha": Key(float, 1.0, _non_negative, doc="SPH: linear Monaghan viscosity coefficient alpha"),
+        "viscosity_beta": Key(float, 2.0, _non_negative, doc="SPH: quadratic Monaghan viscosity coefficient beta"),
+        "balsara_switch": Key(bool, False, doc="SPH: multiply the viscosity by the Balsara (1995) switch"),
+        "n_neighbours": Key(int, None, _positive, doc="SPH: neighbours inside 2h, counting the particle itself "
+                                                      "(default 40/14/5 in 3D/2D/1D)"),
     },
     "InitialConditions": {
         "file_name": Key(str, None, doc="snapshot file with the initial particles"),
@@ -79,11 +85,30 @@ SCHEMA = {
     "Snapshots": {
         "basename": Key(str, "snapshot"),
         "subdir": Key(str, "."),
-        "time_first": Key(float, 0.0, _non_negative),
-        "delta_time": Key(float, check=_positive),
+        "time_first": Key(float, 0.0, _non_negative, unit="time"),
+        "delta_time": Key(float, check=_positive, unit="time"),
     },
     "Statistics": {
-        "delta_time": Key(float, 0.0, _non_negative, doc="0: a line every step"),
+        "delta_time": Key(float, 0.0, _non_negative, doc="0: a line every step", unit="time"),
+    },
+    "Cooling": {
+        "model": Key(str, "none", choices=("none", "dm72", "ki02"),
+                     doc="dm72: Dalgarno & McCray with ionization balance, PE and CR heating; ki02: Koyama & "
+                         "Inutsuka 2002"),
+        "G0": Key(float, 1.7, _non_negative, doc="FUV field in Habing units (dm72)"),
+        "cosmic_ray_ionization_rate": Key(float, 1.8e-17, _non_negative, doc="zeta per H atom [s^-1] (dm72)"),
+        "minimal_temperature": Key(float, 10.0, _positive, unit="temperature"),
+        "mean_molecular_weight": Key(float, 1.4 / 1.1, _positive, doc="mu in m_H (neutral gas, He/H = 0.1)"),
+        "hydrogen_mass_fraction": Key(float, 1.0 / 1.4, lambda v: None if 0 < v <= 1 else "must be in (0, 1]"),
+    },
+    "Restarts": {
+        "enable": Key(bool, True, doc="write checkpoints"),
+        "subdir": Key(str, "restart"),
+        "basename": Key(str, "checkpoint"),
+        "delta_time": Key(float, 0.0, _non_negative, doc="simulation time between checkpoints (0: off)", unit="time"),
+        "delta_hours": Key(float, 1.0, _positive, doc="wall-clock hours between checkpoints"),
+        "onexit": Key(bool, True, doc="write a checkpoint when the run ends"),
+        "keep": Key(int, 2, _positive, doc="number of checkpoints kept"),
     },
     "Analysis": {
         "sod_compare": Key(bool, False, doc="plot the final snapshot against the exact Sod solution"),
@@ -93,8 +118,18 @@ SCHEMA = {
 REQUIRED_SECTIONS = ("MetaData", "TimeIntegration", "InitialConditions", "Snapshots")
 
 
-def _coerce(value, kind):
-    """Convert a YAML value to kind; returns (value, error text or None)."""
+def _coerce(value, kind, unit=None, units=None):
+    """Convert a YAML value to kind; returns (value, error text or None).
+
+    Float keys with a ``unit`` accept quantities such as "0.6 kpc", converted to code units.
+    """
+    if kind is float and unit is not None and isinstance(value, str):
+        from .units import to_code
+
+        try:
+            return float(to_code(value, unit, units)), None
+        except ValueError as exc:
+            return None, str(exc)
     if kind is float:
         if isinstance(value, bool):
             return None, "expected a number, got a boolean"
@@ -140,8 +175,8 @@ def _suggest(name, options):
     return f" (did you mean '{close[0]}'?)" if close else ""
 
 
-def validate_section(values, schema, where, errors):
-    """Check one mapping against its schema; returns the resolved mapping with defaults."""
+def validate_section(values, schema, where, errors, units=None):
+    """Check one mapping against its schema; returns the resolved mapping with defaults (code units)."""
     out = {}
     if not isinstance(values, dict):
         errors.append(f"{where}: expected a mapping of keys, got {type(values).__name__}")
@@ -156,7 +191,7 @@ def validate_section(values, schema, where, errors):
             else:
                 out[key] = spec.default
             continue
-        val, err = _coerce(values[key], spec.kind)
+        val, err = _coerce(values[key], spec.kind, spec.unit, units)
         if err is None and spec.choices and val not in spec.choices:
             err = f"must be one of {', '.join(spec.choices)}, got '{val}'"
         if err is None and spec.check is not None:
@@ -224,8 +259,12 @@ def resolve(raw, generators):
     for section in REQUIRED_SECTIONS:
         if section not in raw:
             errors.append(f"missing required section '{section}'")
+    us = cfg["InternalUnitSystem"] = validate_section(raw.get("InternalUnitSystem") or {},
+                                                       SCHEMA["InternalUnitSystem"], "InternalUnitSystem", errors)
+    units = unit_system(us) if all(isinstance(v, float) for v in us.values()) else None
     for section, schema in SCHEMA.items():
-        cfg[section] = validate_section(raw.get(section) or {}, schema, section, errors)
+        if section != "InternalUnitSystem":
+            cfg[section] = validate_section(raw.get(section) or {}, schema, section, errors, units)
     ti = cfg["TimeIntegration"]
     if all(isinstance(ti.get(k), float) for k in ("time_begin", "time_end")) and ti["time_end"] <= ti["time_begin"]:
         errors.append("TimeIntegration: time_end must be larger than time_begin")
@@ -241,10 +280,17 @@ def resolve(raw, generators):
                           f"available: {', '.join(sorted(generators))}")
         else:
             ic["parameters"] = validate_section(ic.get("parameters") or {}, generators[name].schema,
-                                                f"InitialConditions:parameters ({name})", errors)
+                                                f"InitialConditions:parameters ({name})", errors, units)
     if errors:
         raise ConfigError("\n".join(errors))
     return cfg
+
+
+def unit_system(section):
+    """The UnitSystem of a resolved InternalUnitSystem section."""
+    from .snapshot import UnitSystem
+
+    return UnitSystem(section["UnitLength_in_cgs"], section["UnitMass_in_cgs"], section["UnitVelocity_in_cgs"])
 
 
 def load_config(path, overrides=(), generators=None):

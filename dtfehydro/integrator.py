@@ -9,6 +9,10 @@ Each half kick updates v with F and then u with the heating evaluated at the tim
 schemes, whose work terms are antisymmetric, the kinetic energy gained in a kick then equals the
 internal energy lost to round-off, and the drift changes neither: total energy is conserved to
 round-off in every step, also across re-triangulations. Discretisation error goes into the entropy.
+
+Radiative cooling and heating (``thermal``) are operator-split around the hydro step (Strang): half a
+step at fixed density before the first kick and half after the second. The radiated and injected
+energies are accumulated in the state, so E_total + radiated - injected stays constant.
 """
 from dataclasses import dataclass
 
@@ -31,10 +35,8 @@ class State:
     box: np.ndarray | None
     t: float = 0.0
     step: int = 0
-
-    def copy(self):
-        return State(self.x.copy(), self.v.copy(), self.m.copy(), self.u.copy(), self.ids.copy(),
-                     None if self.box is None else self.box.copy(), self.t, self.step)
+    radiated: float = 0.0   # energy radiated so far (code units)
+    injected: float = 0.0   # energy injected by heating (and the temperature floor) so far
 
 
 def conserved(state):
@@ -43,14 +45,20 @@ def conserved(state):
     ekin = 0.5 * float(np.sum(m[:, None] * state.v**2))
     eint = float(np.sum(m * state.u))
     return {"mass": float(m.sum()), "momentum": (m[:, None] * state.v).sum(axis=0),
-            "kinetic": ekin, "internal": eint, "total": ekin + eint}
+            "kinetic": ekin, "internal": eint, "total": ekin + eint,
+            "radiated": state.radiated, "injected": state.injected}
 
 
 class Integrator:
-    """KDK leapfrog driving one hydro scheme; the geometry at the current positions is cached."""
+    """KDK leapfrog driving one hydro scheme; the geometry at the current positions is cached.
 
-    def __init__(self, scheme, cfl=0.3, dt_min=1e-12, dt_max=np.inf):
+    ``thermal(u, rho, dt) -> (u_new, radiated, injected)`` (specific energies) integrates the radiative
+    source terms at fixed density; None for adiabatic runs.
+    """
+
+    def __init__(self, scheme, cfl=0.3, dt_min=1e-12, dt_max=np.inf, thermal=None):
         self.scheme = scheme
+        self.thermal = thermal
         self.cfl = float(cfl)
         self.dt_min = float(dt_min)
         self.dt_max = float(dt_max)
@@ -78,13 +86,24 @@ class Integrator:
         du = self.scheme.heating(geo, work, 0.5 * (v + v_new)) * (h / m)
         return v_new, u + du, F
 
-    def step(self, state, dt):
-        """Advance the state by dt in place (kick, drift, re-triangulate, kick)."""
+    def _cool(self, state, geo, h):
+        if self.thermal is None:
+            return
+        state.u, radiated, injected = self.thermal(state.u, geo.density, h)
+        state.radiated += float(np.sum(state.m * radiated))
+        state.injected += float(np.sum(state.m * injected))
+
+    def step(self, state, dt, t_new=None):
+        """Advance the state by dt in place (kick, drift, re-triangulate, kick).
+
+        ``t_new`` sets the new time exactly (landing on an output time) instead of t + dt.
+        """
         if not dt >= self.dt_min:
             raise TimeStepError(f"time step {dt:.3e} fell below dt_min = {self.dt_min:.3e} at t = {state.t:.6g}")
         h = 0.5 * dt
         m = state.m
         geo = self.geometry(state)
+        self._cool(state, geo, h)
         v1, u1, F = self._kick(geo, state.u, state.v, m, h, state.v)
         x = state.x + v1 * dt
         if state.box is not None:
@@ -94,7 +113,8 @@ class Integrator:
         v_pred = v1 + F * (h / m)[:, None]
         v2, u2, _ = self._kick(geo2, u1, v1, m, h, v_pred)
         state.x, state.v, state.u = x, v2, u2
-        state.t += dt
+        self._cool(state, geo2, h)
+        state.t = state.t + dt if t_new is None else float(t_new)
         state.step += 1
         self._geo, self._geo_key = geo2, (state.step, state.t)
         bad = ~(np.isfinite(state.u).all() and np.isfinite(state.v).all())

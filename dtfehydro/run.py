@@ -1,68 +1,99 @@
-"""Running a simulation from a resolved config: outputs, statistics, logs and progress.
+"""Running a simulation from a resolved config: outputs, statistics, logs, progress and checkpoints.
 
 A run directory holds ``used_parameters.yml``, ``run.log``, ``timesteps.txt`` (one line per step),
 ``statistics.txt`` (mass, momentum, kinetic/internal/total energy), the snapshots
-``<subdir>/<basename>_NNNN.hdf5`` and, if a run stops on an error, ``restart/checkpoint_failed.hdf5``.
+``<subdir>/<basename>_NNNN.hdf5`` and the checkpoints ``restart/checkpoint_SSSSSS.hdf5`` (written every
+``Restarts:delta_time`` of simulation time, every ``Restarts:delta_hours`` of wall clock, at the end,
+on SIGINT/SIGTERM and when a run fails). A restarted run is bitwise identical to an uninterrupted one.
 """
 import logging
 import os
+import signal
 import sys
 import time
 
 import numpy as np
+import yaml
 from tqdm import tqdm
 
-from .config import dump_config
+from . import checkpoint as ckpt
+from . import thermo
+from .config import apply_overrides, dump_config, resolve, unit_system
 from .ics.generators import GENERATORS
 from .integrator import Integrator, State, TimeStepError, conserved
 from .schemes.dtfe import DTFEScheme
-from .snapshot import Snapshot, UnitSystem, read_snapshot, write_snapshot
+from .schemes.sph import SPHScheme
+from .snapshot import Snapshot, read_snapshot, write_snapshot
+from .units import temperature_from_internal_energy
 from .validation import check_field, check_particles
 
 log = logging.getLogger("dtfehydro")
 
-NGB_EQUIVALENT = {1: 5, 2: 14, 3: 40}
-
-
 def make_scheme(hydro):
     if hydro["scheme"] == "dtfe":
         return DTFEScheme(hydro["adiabatic_index"], hydro["viscosity_C1"], hydro["viscosity_C2"])
+    if hydro["scheme"] == "sph":
+        return SPHScheme(hydro["adiabatic_index"], hydro["viscosity_alpha"], hydro["viscosity_beta"],
+                         hydro["balsara_switch"], hydro["n_neighbours"])
     raise ValueError(f"unknown hydro scheme '{hydro['scheme']}'")
+
+
+def read_statistics(path):
+    """Columns of a run's statistics.txt as a dict of arrays, keyed by the header names."""
+    with open(path) as fh:
+        names = fh.readline().lstrip("#").split()
+    data = np.loadtxt(path, ndmin=2)
+    return {name: data[:, k] for k, name in enumerate(names)}
+
+
+def make_thermal(cfg, units):
+    """The radiative source term of the Cooling section: (u, rho, dt) -> (u_new, radiated, injected)."""
+    c = cfg["Cooling"]
+    if c["model"] == "none":
+        return None
+    model = thermo.DM72(G0=c["G0"], zeta=c["cosmic_ray_ionization_rate"]) if c["model"] == "dm72" else thermo.KI02()
+    gas = {"mu": c["mean_molecular_weight"], "gamma": cfg["Hydro"]["adiabatic_index"], "X_H": c["hydrogen_mass_fraction"]}
+
+    def thermal(u, rho, dt):
+        r = thermo.integrate_internal_energy(u, rho, dt, units, model, c["minimal_temperature"], **gas)
+        return r.u, r.radiated, r.injected + r.floor
+
+    return thermal
 
 
 def initial_snapshot(cfg):
     """The initial particles from a file or a generator, validated."""
     ic = cfg["InitialConditions"]
-    gamma = cfg["Hydro"]["adiabatic_index"]
     if ic["generator"] is not None:
-        snap = GENERATORS[ic["generator"]].build(ic["parameters"], gamma)
+        snap = GENERATORS[ic["generator"]].build(ic["parameters"], cfg)
     else:
         snap = read_snapshot(ic["file_name"])
-    x, m, box = check_particles(snap.positions, snap.masses, snap.box)
-    u = check_field(snap.internal_energy, len(m), "internal energies")
-    if np.any(u <= 0):
-        bad = np.flatnonzero(u <= 0)
-        raise ValueError(f"internal energies must be positive: {bad.size} particle(s) are not "
-                         f"(first ids: {', '.join(map(str, snap.ids[bad[:5]]))})")
-    check_field(snap.velocities, len(m), "velocities")
+    where = ic["file_name"] or f"generator {ic['generator']}"
+    try:
+        check_particles(snap.positions, snap.masses, snap.box, ids=snap.ids)
+        check_field(snap.internal_energy, len(snap.masses), "internal energies", ids=snap.ids, positive=True)
+        check_field(snap.velocities, len(snap.masses), "velocities", ids=snap.ids)
+    except ValueError as exc:
+        raise ValueError(f"{where}: {exc}") from None
     return snap
 
 
-def kernel_support(rho, m, dim, n_ngb=None):
-    """Support radius H enclosing about n_ngb particles at density rho (written as SmoothingLength)."""
-    n_ngb = NGB_EQUIVALENT[dim] if n_ngb is None else n_ngb
-    vol = n_ngb * m / rho
-    if dim == 3:
-        return (3.0 * vol / (4.0 * np.pi)) ** (1.0 / 3.0)
-    if dim == 2:
-        return np.sqrt(vol / np.pi)
-    return 0.5 * vol
+class Interrupted(RuntimeError):
+    """The run was stopped by a signal after writing a checkpoint."""
+
+    def __init__(self, message, signum):
+        super().__init__(message)
+        self.signum = signum
 
 
 class Simulation:
-    """One run: integrator, scheme, outputs. ``run()`` advances to time_end."""
+    """One run: integrator, scheme, outputs. ``run()`` advances to time_end.
 
-    def __init__(self, cfg, output_dir=None, progress=None):
+    ``checkpoint`` (a (Snapshot, info) pair from :func:`dtfehydro.checkpoint.read_checkpoint`) continues
+    a run instead of starting from the initial conditions.
+    """
+
+    def __init__(self, cfg, output_dir=None, progress=None, checkpoint=None):
         self.cfg = cfg
         self.run_name = cfg["MetaData"]["run_name"]
         self.dir = output_dir or os.path.join("runs", self.run_name)
@@ -70,91 +101,149 @@ class Simulation:
         ti = cfg["TimeIntegration"]
         self.time_end = ti["time_end"]
         self.scheme = make_scheme(cfg["Hydro"])
-        self.integrator = Integrator(self.scheme, ti["CFL_condition"], ti["dt_min"], ti["dt_max"])
-        us = cfg["InternalUnitSystem"]
-        self.units = UnitSystem(us["UnitLength_in_cgs"], us["UnitMass_in_cgs"], us["UnitVelocity_in_cgs"])
-        snap = initial_snapshot(cfg)
+        self.units = unit_system(cfg["InternalUnitSystem"])
+        self.integrator = Integrator(self.scheme, ti["CFL_condition"], ti["dt_min"], ti["dt_max"],
+                                     thermal=make_thermal(cfg, self.units))
         self.gamma = cfg["Hydro"]["adiabatic_index"]
-        self.attrs = {k: v for k, v in snap.attrs.items() if isinstance(v, (int, float, str))}
+        self.restarts = cfg["Restarts"]
+        self.restart_dir = os.path.normpath(os.path.join(self.dir, self.restarts["subdir"]))
+        if checkpoint is None:
+            snap, info = initial_snapshot(cfg), {"step": 0, "time": ti["time_begin"], "n_outputs": 0}
+        else:
+            snap, info = checkpoint
+        self.attrs = {k: v for k, v in snap.attrs.items() if isinstance(v, (int, float, str)) and k != "step"}
         self.state = State(snap.positions.copy(), snap.velocities.copy(), snap.masses.copy(),
-                           snap.internal_energy.copy(), snap.ids.copy(), snap.box, ti["time_begin"], 0)
+                           snap.internal_energy.copy(), snap.ids.copy(), snap.box, float(info["time"]),
+                           int(info["step"]), float(info.get("radiated", 0.0)), float(info.get("injected", 0.0)))
+        self.restarted = checkpoint is not None
         sn = cfg["Snapshots"]
         self.snap_dir = os.path.normpath(os.path.join(self.dir, sn["subdir"]))
-        self.output_times = self._output_times(sn["time_first"], sn["delta_time"])
+        self.n_outputs = int(info["n_outputs"])
+        self.output_times = self._output_times(ti["time_begin"], sn["time_first"], sn["delta_time"])[self.n_outputs:]
         self.snapshots = []
         self.stats_dt = cfg["Statistics"]["delta_time"]
-        self._next_stats = ti["time_begin"]
+        self._next_stats = float(info.get("next_statistics_time", self.state.t))
+        dtc = self.restarts["delta_time"]
+        self._next_checkpoint = float(info.get("next_checkpoint_time", self.state.t + dtc)) if dtc > 0 else np.inf
+        self._signal = None
 
-    def _output_times(self, first, delta):
-        t0 = self.state.t
+    @classmethod
+    def from_checkpoint(cls, path, overrides=(), until=None, output_dir=None, progress=None):
+        """Continue a run from a checkpoint file, optionally with config overrides or a later time_end."""
+        snap, info = ckpt.read_checkpoint(path)
+        raw = yaml.safe_load(info["config"])
+        overrides = list(overrides) + ([f"TimeIntegration:time_end:{until!r}"] if until is not None else [])
+        cfg = resolve(apply_overrides(raw, overrides), GENERATORS)
+        if cfg["TimeIntegration"]["time_end"] <= float(info["time"]):
+            raise ValueError(f"{path}: the checkpoint is at t = {float(info['time']):.6g}; time_end "
+                             f"{cfg['TimeIntegration']['time_end']:.6g} must be later (use --until)")
+        if output_dir is None:
+            here = os.path.dirname(os.path.abspath(path))
+            sub = os.path.normpath(cfg["Restarts"]["subdir"])
+            output_dir = here[: -len(sub)].rstrip(os.sep) if here.endswith(os.sep + sub) else os.path.dirname(here)
+        run_dir = output_dir
+        return cls(cfg, output_dir=run_dir, progress=progress, checkpoint=(snap, info))
+
+    def _output_times(self, t_begin, first, delta):
+        """All snapshot times of the run from time_begin: time_first + k delta before time_end, then time_end.
+
+        The list depends only on the config, so a restarted run drops the n_outputs already written.
+        """
         k = np.arange(int(np.floor((self.time_end - first) / delta + 1e-9)) + 1)
-        times = first + k * delta
-        times = [float(t) for t in times if t >= t0 - 1e-12 * max(1.0, abs(t0)) and t < self.time_end - 1e-12]
+        tol = 1e-12 * max(1.0, abs(self.time_end))
+        times = [float(t) for t in first + k * delta if t >= t_begin - tol and t < self.time_end - tol]
         return times + [self.time_end]
 
     # ------------------------------------------------------------------ outputs
+    def _open_log(self, name, header):
+        """Open a per-step log; on restart keep only the lines up to the checkpoint's step."""
+        path = os.path.join(self.dir, name)
+        lines = []
+        if self.restarted and os.path.exists(path):
+            with open(path) as fh:
+                lines = [ln for ln in fh if ln.startswith("#") or int(ln.split()[0]) <= self.state.step]
+        fh = open(path, "w")
+        fh.writelines(lines or [header])
+        return fh
+
     def _setup_dir(self):
         os.makedirs(self.snap_dir, exist_ok=True)
         with open(os.path.join(self.dir, "used_parameters.yml"), "w") as fh:
             fh.write(dump_config(self.cfg))
-        handler = logging.FileHandler(os.path.join(self.dir, "run.log"), mode="w")
+        handler = logging.FileHandler(os.path.join(self.dir, "run.log"), mode="a" if self.restarted else "w")
         handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(message)s"))
         log.addHandler(handler)
         self._handler = handler
         log.setLevel(logging.INFO)
-        self._steps = open(os.path.join(self.dir, "timesteps.txt"), "w")
-        self._steps.write("# step time dt n_elements(simplices or pairs) wall_clock_s\n")
-        self._stats = open(os.path.join(self.dir, "statistics.txt"), "w")
+        self._steps = self._open_log("timesteps.txt", "# step time dt n_elements(simplices or pairs) wall_clock_s\n")
         d = self.state.x.shape[1]
         mom = " ".join(f"momentum_{a}" for a in "xyz"[:d])
-        self._stats.write(f"# step time mass {mom} kinetic_energy internal_energy total_energy\n")
+        self._stats = self._open_log("statistics.txt", f"# step time mass {mom} kinetic_energy internal_energy "
+                                                       f"total_energy radiated_energy injected_energy\n")
 
     def _write_stats(self):
         c = conserved(self.state)
         mom = " ".join(f"{p:.17e}" for p in c["momentum"])
         self._stats.write(f"{self.state.step} {self.state.t:.17e} {c['mass']:.17e} {mom} "
-                          f"{c['kinetic']:.17e} {c['internal']:.17e} {c['total']:.17e}\n")
+                          f"{c['kinetic']:.17e} {c['internal']:.17e} {c['total']:.17e} "
+                          f"{c['radiated']:.17e} {c['injected']:.17e}\n")
         self._stats.flush()
 
     def to_snapshot(self):
         st = self.state
         geo = self.integrator.geometry(st)
-        d = st.x.shape[1]
-        rho = geo.density
-        return Snapshot(st.x, st.v, st.m, st.u, st.ids, st.box, time=st.t, density=rho,
-                        smoothing_length=kernel_support(rho, st.m, d),
-                        extra={"Pressure": self.scheme.pressure(geo, st.u)}, gamma=self.gamma, units=self.units,
+        extra = {"Pressure": self.scheme.pressure(geo, st.u)}
+        c = self.cfg["Cooling"]
+        if c["model"] != "none":
+            extra["Temperature"] = temperature_from_internal_energy(st.u, mu=c["mean_molecular_weight"],
+                                                                    gamma=self.gamma, units=self.units)
+        return Snapshot(st.x, st.v, st.m, st.u, st.ids, st.box, time=st.t, density=geo.density,
+                        smoothing_length=self.scheme.support_radius(geo, st.m),
+                        extra=extra, gamma=self.gamma, units=self.units,
                         attrs={**self.attrs, "scheme": self.scheme.name, "step": st.step})
 
     def write_output(self):
-        name = f"{self.cfg['Snapshots']['basename']}_{len(self.snapshots):04d}.hdf5"
+        name = f"{self.cfg['Snapshots']['basename']}_{self.n_outputs:04d}.hdf5"
         path = os.path.join(self.snap_dir, name)
         write_snapshot(path, self.to_snapshot())
+        self.n_outputs += 1
         self.snapshots.append(path)
         log.info("wrote %s at t = %.6g (step %d)", path, self.state.t, self.state.step)
         return path
 
     def write_checkpoint(self, reason):
-        path = os.path.join(self.dir, "restart", "checkpoint_failed.hdf5")
-        write_snapshot(path, self.to_snapshot(), extra_groups={"Checkpoint": {
-            "step": self.state.step, "time": self.state.t, "reason": reason, "config": dump_config(self.cfg)}})
+        """Write restart/<basename>_<step>.hdf5 atomically and prune old checkpoints."""
+        st = self.state
+        path = os.path.join(self.restart_dir, f"{self.restarts['basename']}_{st.step:06d}.hdf5")
+        ckpt.write_checkpoint(path, self.to_snapshot(), {
+            "step": st.step, "time": st.t, "n_outputs": self.n_outputs, "next_statistics_time": self._next_stats,
+            "radiated": st.radiated, "injected": st.injected,
+            "next_checkpoint_time": self._next_checkpoint, "reason": reason, "config": dump_config(self.cfg)})
+        ckpt.prune(self.restart_dir, self.restarts["keep"])
+        log.info("checkpoint %s (%s) at t = %.6g, step %d", path, reason, st.t, st.step)
         return path
+
+    def _on_signal(self, signum, frame):
+        self._signal = signum
 
     # ------------------------------------------------------------------ main loop
     def run(self):
-        """Advance to time_end writing outputs; returns the list of snapshot paths."""
+        """Advance to time_end writing outputs and checkpoints; returns the list of snapshot paths."""
         self._setup_dir()
         st = self.state
-        log.info("run %s: %d particles, %dD, scheme %s, t = %g -> %g", self.run_name, len(st.m), st.x.shape[1],
-                 self.scheme.name, st.t, self.time_end)
+        log.info("%s %s: %d particles, %dD, scheme %s, t = %g -> %g", "restart" if self.restarted else "run",
+                 self.run_name, len(st.m), st.x.shape[1], self.scheme.name, st.t, self.time_end)
         wall0 = time.perf_counter()
+        wall_ckpt = wall0
+        old = {s: signal.signal(s, self._on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
         bar = tqdm(total=self.time_end - st.t, disable=not self.progress, leave=True, dynamic_ncols=True,
                    bar_format="{l_bar}{bar}| [{elapsed}<{remaining}] {postfix}")
         try:
-            self._write_stats()
-            if abs(self.output_times[0] - st.t) <= 1e-12 * max(1.0, abs(st.t)):
-                self.output_times.pop(0)
-                self.write_output()
+            if not self.restarted:
+                self._write_stats()
+                if self.output_times and abs(self.output_times[0] - st.t) <= 1e-12 * max(1.0, abs(st.t)):
+                    self.output_times.pop(0)
+                    self.write_output()
             while self.output_times:
                 target = self.output_times[0]
                 dt = self.integrator.timestep(st)
@@ -165,10 +254,7 @@ class Simulation:
                 elif remaining < 2.0 * dt:
                     dt = 0.5 * remaining  # two equal steps instead of a sliver at the output time
                 t_before = st.t
-                geo = self.integrator.step(st, dt)
-                if land:
-                    st.t = target  # land exactly on output times
-                    self.output_times.pop(0)
+                geo = self.integrator.step(st, dt, t_new=target if land else None)
                 self._steps.write(f"{st.step} {st.t:.17e} {dt:.17e} {geo.n_elements} "
                                   f"{time.perf_counter() - wall0:.3f}\n")
                 self._steps.flush()
@@ -176,20 +262,39 @@ class Simulation:
                     self._write_stats()
                     self._next_stats = st.t + self.stats_dt
                 if land:
+                    self.output_times.pop(0)
                     self.write_output()
+                hours = (time.perf_counter() - wall_ckpt) / 3600.0
+                if self.restarts["enable"] and (st.t >= self._next_checkpoint or hours >= self.restarts["delta_hours"]):
+                    while self._next_checkpoint <= st.t:
+                        self._next_checkpoint += self.restarts["delta_time"]
+                    self.write_checkpoint("scheduled")
+                    wall_ckpt = time.perf_counter()
+                if self._signal is not None:
+                    name = signal.Signals(self._signal).name
+                    if not self.restarts["enable"]:
+                        raise Interrupted(f"stopped by {name} at t = {st.t:.6g} (step {st.step}); checkpoints are "
+                                          f"disabled (Restarts:enable)", self._signal)
+                    path = self.write_checkpoint(name)
+                    raise Interrupted(f"stopped by {name} at t = {st.t:.6g} (step {st.step}); checkpoint {path}; "
+                                      f"continue with: dtfehydro restart {path}", self._signal)
                 if not bar.disable:
                     rate = st.step / max(time.perf_counter() - wall0, 1e-9)
                     bar.set_postfix_str(f"t={st.t:.4g} dt={dt:.2e} {rate:.1f} steps/s", refresh=False)
                     bar.update(st.t - t_before)
+            if self.restarts["enable"] and self.restarts["onexit"]:
+                self.write_checkpoint("end of run")
         except (TimeStepError, FloatingPointError, ValueError) as exc:
-            path = self.write_checkpoint(str(exc))
+            path = self.write_checkpoint(f"failed: {exc}")
             log.error("%s; wrote %s", exc, path)
             raise RuntimeError(f"{exc}; state written to {path}") from None
         finally:
+            for s, h in old.items():
+                signal.signal(s, h)
             bar.close()
             self._steps.close()
             self._stats.close()
-            log.info("finished after %d steps, %.2f s wall clock", st.step, time.perf_counter() - wall0)
+            log.info("stopped after step %d at t = %.6g, %.2f s wall clock", st.step, st.t, time.perf_counter() - wall0)
             log.removeHandler(self._handler)
             self._handler.close()
         return self.snapshots

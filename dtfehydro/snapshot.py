@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 import os
+import time
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -424,6 +425,8 @@ def write_snapshot(path, snap: Snapshot | None = None, extra_groups: dict | None
             _write_file(f, snap, extra_groups)
             f.flush()
         _fsync_path(tmp)
+        if os.environ.get("DTFEHYDRO_TEST_WRITE_DELAY"):  # test hook: widen the window before the rename
+            time.sleep(float(os.environ["DTFEHYDRO_TEST_WRITE_DELAY"]))
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):

@@ -8,10 +8,11 @@ import numpy as np
 _SHOW = 5
 
 
-def _first(mask):
+def _first(mask, ids=None):
     idx = np.flatnonzero(mask)
     more = "" if idx.size <= _SHOW else ", ..."
-    return f"{idx.size} particle(s) (first indices: {', '.join(map(str, idx[:_SHOW]))}{more})"
+    label, shown = ("indices", idx[:_SHOW]) if ids is None else ("IDs", np.asarray(ids)[idx[:_SHOW]])
+    return f"{idx.size} particle(s) (first {label}: {', '.join(map(str, shown))}{more})"
 
 
 def as_box(box, dim):
@@ -28,8 +29,11 @@ def as_box(box, dim):
     return b
 
 
-def check_positions(positions, box=None):
-    """Validate positions of shape (N, D), D = 1, 2, 3; return (float64 array, box array or None)."""
+def check_positions(positions, box=None, ids=None):
+    """Validate positions of shape (N, D), D = 1, 2, 3; return (float64 array, box array or None).
+
+    Messages name particle ``ids`` when given, else indices (also in the functions below).
+    """
     x = np.asarray(positions, dtype=np.float64)
     if x.ndim == 1:
         x = x[:, None]
@@ -39,16 +43,16 @@ def check_positions(positions, box=None):
         raise ValueError("no particles: positions is empty")
     bad = ~np.all(np.isfinite(x), axis=1)
     if bad.any():
-        raise ValueError(f"positions contain NaN or inf for {_first(bad)}")
+        raise ValueError(f"positions contain NaN or inf for {_first(bad, ids)}")
     b = as_box(box, x.shape[1])
     if b is not None:
         out = np.any((x < 0) | (x >= b), axis=1)
         if out.any():
-            raise ValueError(f"{_first(out)} lie outside the periodic box [0, {b.tolist()})")
+            raise ValueError(f"{_first(out, ids)} lie outside the periodic box [0, {b.tolist()})")
     return x, b
 
 
-def check_duplicates(x):
+def check_duplicates(x, ids=None):
     """Raise if two particles share a position (they would give a degenerate tessellation)."""
     order = np.lexsort(x.T[::-1])
     xs = x[order]
@@ -56,16 +60,16 @@ def check_duplicates(x):
     if same.any():
         dup = np.zeros(len(x), dtype=bool)
         dup[order[1:][same]] = True
-        raise ValueError(f"duplicate positions: {_first(dup)} coincide with another particle")
+        raise ValueError(f"duplicate positions: {_first(dup, ids)} coincide with another particle")
 
 
-def check_particles(positions, masses=None, box=None, *, duplicates=True):
+def check_particles(positions, masses=None, box=None, *, duplicates=True, ids=None):
     """Validate particle positions, masses and box.
 
     Returns ``(positions (N, D) float64, masses (N,) float64, box (D,) float64 or None)``.
     A scalar mass is broadcast to all particles; ``masses=None`` gives unit masses.
     """
-    x, b = check_positions(positions, box)
+    x, b = check_positions(positions, box, ids)
     n = x.shape[0]
     if masses is None:
         m = np.ones(n)
@@ -77,18 +81,20 @@ def check_particles(positions, masses=None, box=None, *, duplicates=True):
             raise ValueError(f"masses must have shape ({n},) to match positions, got {m.shape}")
         bad = ~np.isfinite(m) | (m <= 0)
         if bad.any():
-            raise ValueError(f"masses must be finite and positive: {_first(bad)} are not")
+            raise ValueError(f"masses must be finite and positive: {_first(bad, ids)} are not")
     if duplicates:
-        check_duplicates(x)
+        check_duplicates(x, ids)
     return x, m, b
 
 
-def check_field(values, n, name):
-    """Validate a per-particle array of length n (finite values)."""
+def check_field(values, n, name, ids=None, positive=False):
+    """Validate a per-particle array of length n (finite values, optionally positive)."""
     v = np.asarray(values, dtype=np.float64)
     if v.shape[:1] != (n,):
         raise ValueError(f"{name} must have {n} entries to match the particles, got shape {v.shape}")
     bad = ~np.all(np.isfinite(v.reshape(n, -1)), axis=1)
     if bad.any():
-        raise ValueError(f"{name} contains NaN or inf for {_first(bad)}")
+        raise ValueError(f"{name} contains NaN or inf for {_first(bad, ids)}")
+    if positive and np.any(v <= 0):
+        raise ValueError(f"{name} must be positive: {_first(v.reshape(n, -1).min(axis=1) <= 0, ids)} are not")
     return v

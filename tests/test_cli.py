@@ -11,8 +11,8 @@ from dtfehydro.cli import main
 from dtfehydro.config import ConfigError, load_config
 from dtfehydro.snapshot import read_snapshot, write_snapshot
 
-COMMANDS = ["run", "sod-compare", "density", "compare", "ics", "ics synthetic", "ics glass", "bench",
-            "bench density"]
+COMMANDS = ["run", "restart", "sod-compare", "density", "compare", "ics", "ics synthetic", "ics glass", "thermo",
+            "thermo equilibrium", "bench", "bench density", "bench step"]
 
 
 def _cli(*args):
@@ -22,7 +22,7 @@ def _cli(*args):
 def test_help_lists_everything():
     out = _cli("--help")
     assert out.returncode == 0
-    for cmd in ("run", "sod-compare", "density", "compare", "ics", "bench"):
+    for cmd in ("run", "restart", "sod-compare", "density", "compare", "ics", "thermo", "bench"):
         assert cmd in out.stdout
 
 
@@ -120,3 +120,12 @@ def test_run_density_and_sod_compare(tmp_path):
 def test_dry_run(tmp_path):
     out = _cli("run", _write(tmp_path, BASE), "--dry-run", "--output-dir", str(tmp_path / "x"))
     assert out.returncode == 0 and "valid" in out.stdout and not (tmp_path / "x").exists()
+
+
+def test_thermo_equilibrium_json(tmp_path):
+    out = _cli("thermo", "equilibrium", "--model", "ki02", "--json", "--out", str(tmp_path / "eq.png"))
+    assert out.returncode == 0, out.stderr
+    res = json.loads(out.stdout)
+    assert set(res) == {"n_H", "T_eq", "P_eq_over_k", "P_min_over_k", "P_max_over_k", "unstable_n_H"}
+    assert abs(res["P_max_over_k"] / 5007 - 1) < 5e-3 and abs(res["P_min_over_k"] / 1597 - 1) < 5e-3
+    assert res["n_H"][0] == 0.01 and abs(res["n_H"][-1] - 1e4) < 1e-6 and (tmp_path / "eq.png").exists()

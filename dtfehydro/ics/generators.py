@@ -9,16 +9,18 @@ from typing import Callable
 
 import numpy as np
 
-from ..config import Key, _positive
+from ..config import Key, _positive, unit_system
 from ..dtfe import dtfe_density
 from ..snapshot import Snapshot, read_snapshot, write_snapshot
+from ..sph import sph_density
+from ..units import internal_energy_from_temperature, mass_density_from_nH
 from .glass import make_glass
 from .sod import sod_1d, sod_3d
 
 
 @dataclass(frozen=True)
 class Generator:
-    build: Callable   # build(params, gamma) -> Snapshot
+    build: Callable   # build(params, cfg) -> Snapshot, cfg the resolved run config
     schema: dict
     doc: str
 
@@ -37,16 +39,36 @@ def glass_positions(n, dim, seed, glass_file=None):
     return snap.positions
 
 
-def _sod_1d(p, gamma):
-    return sod_1d(n=p["n"], gamma=gamma, x0=p["x0"])
+def _sod_1d(p, cfg):
+    return sod_1d(n=p["n"], gamma=cfg["Hydro"]["adiabatic_index"], x0=p["x0"])
 
 
-def _sod_3d(p, gamma):
+def _sod_3d(p, cfg):
     glass = glass_positions(p["glass_n"], 3, p["glass_seed"], p["glass_file"])
-    return sod_3d(glass, width=p["width"], tiles_across=p["tiles_across"], gamma=gamma, x0=p["x0"])
+    return sod_3d(glass, width=p["width"], tiles_across=p["tiles_across"], gamma=cfg["Hydro"]["adiabatic_index"],
+                  x0=p["x0"])
 
 
-def _uniform(p, gamma):
+def _ism_box(p, cfg):
+    """The paper's case study (Sect. 3): uniform neutral gas at n_H and T in a periodic cube, from a tiled glass."""
+    units = unit_system(cfg["InternalUnitSystem"])
+    cool = cfg["Cooling"]
+    gamma = cfg["Hydro"]["adiabatic_index"]
+    k = p["glass_tiles"]
+    glass = glass_positions(p["glass_n"], 3, p["glass_seed"], p["glass_file"])
+    offs = np.stack(np.meshgrid(*[np.arange(k)] * 3, indexing="ij"), -1).reshape(-1, 3)
+    x = ((glass[None, :, :] + offs[:, None, :]).reshape(-1, 3) / k) * p["box"]
+    x[x >= p["box"]] = 0.0
+    n = len(x)
+    rho = float(mass_density_from_nH(p["n_H"], X_H=cool["hydrogen_mass_fraction"], units=units))
+    u = internal_energy_from_temperature(p["temperature"], mu=cool["mean_molecular_weight"], gamma=gamma, units=units)
+    return Snapshot.from_arrays(x, rho * p["box"] ** 3 / n, internal_energy=np.full(n, float(u)), box=p["box"],
+                                gamma=gamma, units=units, attrs={"problem": "ism", "n_H": p["n_H"],
+                                                                 "temperature": p["temperature"]})
+
+
+def _uniform(p, cfg):
+    gamma = cfg["Hydro"]["adiabatic_index"]
     dim, n = p["dim"], p["n"]
     box = np.full(dim, p["box"])
     if p["kind"] == "random":
@@ -54,8 +76,9 @@ def _uniform(p, gamma):
     else:
         x = glass_positions(n, dim, p["seed"], p["glass_file"]) * box
     m = p["density"] * float(np.prod(box)) / n
-    # u_i = P / ((gamma - 1) rho_i) with the DTFE density, so that the pressure of every particle is P
-    u = p["pressure"] / ((gamma - 1.0) * dtfe_density(x, m, box))
+    # u_i = P / ((gamma - 1) rho_i) with the density of the scheme to be run, so that every particle's pressure is P
+    rho = dtfe_density(x, m, box) if p["pressure_from"] == "dtfe" else sph_density(x, m, box)[0]
+    u = p["pressure"] / ((gamma - 1.0) * rho)
     return Snapshot.from_arrays(x, m, internal_energy=u, box=box, gamma=gamma, attrs={"problem": "uniform"})
 
 
@@ -76,7 +99,15 @@ GENERATORS = {
         "3D Sod tube from tiled glass in a periodic [0,2) x width^2 box with interfaces at x0 and x0 + 1"),
     "uniform": Generator(_uniform, {
         "dim": Key(int, 3, _dim), "n": Key(int, check=_positive), "kind": Key(str, "random", choices=("random", "glass")),
-        "box": Key(float, 1.0, _positive), "density": Key(float, 1.0, _positive),
-        "pressure": Key(float, 1.0, _positive), "seed": Key(int, 0), "glass_file": Key(str, None)},
-        "uniform pressure (u set from the DTFE density) in a periodic box, random or glass particles"),
+        "box": Key(float, 1.0, _positive, unit="length"), "density": Key(float, 1.0, _positive, unit="density"),
+        "pressure": Key(float, 1.0, _positive, unit="pressure"), "seed": Key(int, 0), "glass_file": Key(str, None),
+        "pressure_from": Key(str, "dtfe", choices=("dtfe", "sph"),
+                             doc="density that sets u: DTFE or SPH (HK89, default neighbour number)")},
+        "uniform pressure (u set from the DTFE or SPH density) in a periodic box, random or glass particles"),
+    "ism_box": Generator(_ism_box, {
+        "glass_n": Key(int, 8000, _positive), "glass_tiles": Key(int, 2, _positive, doc="tiles per side"),
+        "glass_seed": Key(int, 0), "glass_file": Key(str, None),
+        "box": Key(float, check=_positive, unit="length"), "n_H": Key(float, check=_positive, unit="number_density"),
+        "temperature": Key(float, check=_positive, unit="temperature")},
+        "uniform neutral gas at n_H and T in a periodic cube from a tiled glass (the paper's Sect. 3 case study)"),
 }

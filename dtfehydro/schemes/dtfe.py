@@ -9,12 +9,13 @@ and the energy equation that makes the pair exactly conservative,
 
     m_i du_i/dt = -1/(D+1) sum_{m∋i} (P_i + q_m) dV_m/dt ,  dV_m/dt = sum_{k∈m} dV_m/dx_k . v_k .
 
-q_m is a von Neumann-Richtmyer quadratic plus a linear (Landshoff) viscosity on compressing simplices
-(physics.md §7), built from exact volume rates:
+q_m is a von Neumann-Richtmyer quadratic plus a linear (Landshoff) viscosity on compressing simplices,
+built from the simplex's exact divergence (div v)_m = (1/V_m) dV_m/dt (physics.md §7):
 
-    q_m = rho_m [C2 (l_m div)^2 - C1 c_m l_m div]  if dV_m/dt < 0 and div < 0, else 0,
+    q_m = rho_m [C2 (l_m div)^2 - C1 c_m l_m div]  if div < 0, else 0,  l_m = V_m^(1/D).
 
-with the compression rate div and length l_m of the simplex's vertex cells (see viscous_pressure).
+The time step uses the well-conditioned compression rate of each particle's contiguous Voronoi cell,
+(div v)_i = (dW_i/dt) / W_i, not that of single (possibly flat) simplices.
 
 It vanishes for uniform expansion (div > 0) and rigid motion (dV_m/dt = 0), and its heating
 -q_m dV_m/dt/(D+1) is never negative.
@@ -25,6 +26,7 @@ import numpy as np
 
 from ..dtfe import contiguous_volumes
 from ..geometry import volume_gradients
+from ..sph import DEFAULT_NEIGHBOURS
 from ..tessellation import delaunay
 
 
@@ -65,6 +67,10 @@ class DTFEScheme:
 
     name = "dtfe"
 
+    #: cap on the compression speed l_m |div v|_m in units of c_m: a sliver about to flip has an unbounded
+    #: rate, and an unbounded q would need an unbounded time-step restriction
+    max_compression = 2.0
+
     def __init__(self, gamma, viscosity_C1=0.25, viscosity_C2=1.0):
         self.gamma = float(gamma)
         self.C1 = float(viscosity_C1)
@@ -100,19 +106,17 @@ class DTFEScheme:
     def viscous_pressure(self, geo, u, v):
         """q_m >= 0 on compressing simplices (von Neumann-Richtmyer + linear term), zero elsewhere.
 
-        The compression rate and length of a simplex are taken from its vertices' contiguous Voronoi
-        cells, (div v)_m = sum_k dW_k/dt / sum_k W_k and l_m = mean_k (W_k/(D+1))^(1/D), because the
-        simplex's own dV_m/dt / V_m is ill-conditioned for the flat "sliver" simplices of 3D
-        tessellations. q_m is switched on only where the simplex itself compresses (dV_m/dt < 0), so
-        its heating -q_m dV_m/dt/(D+1) is never negative.
+        Built from the simplex's own exact divergence (div v)_m = (dV_m/dt) / V_m and l_m = V_m^(1/D)
+        (physics.md §7). On the flat "sliver" simplices of 3D tessellations this is large exactly where
+        a flip is about to happen, which damps the pressure noise that flips inject.
         """
+        d = geo.tess.dim
         simp = geo.tess.simplices
-        rate = self.volume_rates(geo, v)
-        dW = self.vertex_divergence(geo, rate) * geo.W
-        div = dW[simp].sum(axis=1) / geo.W[simp].sum(axis=1)
-        comp = np.where(rate < 0.0, np.minimum(geo.lengths[simp].mean(axis=1) * div, 0.0), 0.0)
-        rho_m = geo.density[simp].mean(axis=1)
+        vol = geo.volumes
+        div = np.divide(self.volume_rates(geo, v), vol, out=np.zeros_like(vol), where=vol > 0)
         c_m = self.sound_speed(geo, u)[simp].mean(axis=1)
+        comp = np.clip(vol ** (1.0 / d) * div, -self.max_compression * c_m, 0.0)
+        rho_m = geo.density[simp].mean(axis=1)
         return rho_m * (self.C2 * comp**2 - self.C1 * c_m * comp)
 
     def forces(self, geo, u, v):
@@ -136,6 +140,15 @@ class DTFEScheme:
         A = _scatter(simp, np.repeat(rate[:, None], d + 1, axis=1), n)
         Q = _scatter(simp, np.repeat((q * rate)[:, None], d + 1, axis=1), n)
         return -(P * A + Q) / (d + 1)
+
+    def support_radius(self, geo, m):
+        """Radius H of a sphere holding the default SPH neighbour number at the DTFE density: the
+        SmoothingLength written to snapshots, so yt and pynbody can deposit DTFE runs like SPH runs."""
+        d = geo.tess.dim
+        vol = DEFAULT_NEIGHBOURS[d] * m / geo.density
+        if d == 3:
+            return (3.0 * vol / (4.0 * np.pi)) ** (1.0 / 3.0)
+        return np.sqrt(vol / np.pi) if d == 2 else 0.5 * vol
 
     def signal_speed(self, geo, u, v):
         """Per-particle signal speed: c_i (1 + C1) + 2 C2 l_i max(0, -(div v)_i)."""
