@@ -34,9 +34,17 @@ def _cmd_run(args):
 
 
 def _cmd_restart(args):
+    from . import checkpoint as ckpt
     from .run import Simulation
 
-    sim = Simulation.from_checkpoint(args.checkpoint, args.param, until=args.until, output_dir=args.output_dir)
+    try:
+        sim = Simulation.from_checkpoint(args.checkpoint, args.param, until=args.until, output_dir=args.output_dir)
+    except ckpt.CheckpointError as exc:
+        try:
+            good, _ = ckpt.latest_valid(os.path.dirname(os.path.abspath(args.checkpoint)))
+        except ckpt.CheckpointError:
+            raise exc from None
+        raise ckpt.CheckpointError(f"{exc}; the newest valid checkpoint is {good}: dtfehydro restart {good}") from None
     print(f"restarting from {args.checkpoint} (t = {sim.state.t:.6g}, step {sim.state.step})")
     return _finish(sim)
 
@@ -157,6 +165,24 @@ def _cmd_thermo(args):
     return 0
 
 
+def _cmd_phase(args):
+    from .phase import phase_summary, plot_phase
+
+    rows = [phase_summary(p) for p in args.snapshots]
+    if args.out:
+        plot_phase(args.snapshots, args.out, model=args.model)
+    if args.json:
+        print(json.dumps(rows, indent=2))
+    else:
+        for r in rows:
+            print(f"{r['file']}: t = {r['time_Myr']:.2f} Myr, mass fraction T < 300 K: {r['cold_mass_fraction']:.3f}, "
+                  f"T > 5000 K: {r['warm_mass_fraction']:.3f}, density contrast {r['contrast_min']:.3g} - "
+                  f"{r['contrast_max']:.3g}, T {r['T_min']:.3g} - {r['T_max']:.3g} K")
+        if args.out:
+            print(f"plot: {args.out}")
+    return 0
+
+
 def _cmd_bench(args):
     from .bench import bench_density, bench_step
 
@@ -198,7 +224,7 @@ def build_parser():
                         description="Continue a run from a checkpoint file; the result is bitwise identical to "
                                     "an uninterrupted run.")
     rs.add_argument("checkpoint")
-    rs.add_argument("--until", type=float, help="new time_end (to continue a finished run)")
+    rs.add_argument("--until", help="new time_end, in code units or with units (e.g. \"60 Myr\")")
     rs.add_argument("--output-dir", help="run directory (default: the checkpoint's run directory)")
     rs.add_argument("-P", "--param", action="append", default=[], metavar="Section:key:value",
                     help="override a config value (repeatable)")
@@ -261,6 +287,15 @@ def build_parser():
     te.add_argument("--json", action="store_true", help="print n_H, T_eq, P_eq_over_k, P_min_over_k, P_max_over_k, "
                                                          "unstable_n_H as one JSON object")
     te.set_defaults(func=_cmd_thermo)
+
+    ph = sub.add_parser("phase", help="temperature-density phase diagrams of ISM snapshots",
+                        description="Mass-weighted T-n_H diagrams of snapshots (with the equilibrium curve), the "
+                                    "mass fractions below 300 K and above 5000 K, and the density contrasts.")
+    ph.add_argument("snapshots", nargs="+", metavar="SNAPSHOT")
+    ph.add_argument("--out", help="PNG with one panel per snapshot")
+    ph.add_argument("--model", choices=("dm72", "ki02"), default="dm72", help="equilibrium curve drawn")
+    ph.add_argument("--json", action="store_true")
+    ph.set_defaults(func=_cmd_phase)
 
     b = sub.add_parser("bench", help="benchmarks", description="Benchmarks of the pipeline stages.")
     bsub = b.add_subparsers(dest="what", required=True, metavar="WHAT")

@@ -119,7 +119,9 @@ class Simulation:
         sn = cfg["Snapshots"]
         self.snap_dir = os.path.normpath(os.path.join(self.dir, sn["subdir"]))
         self.n_outputs = int(info["n_outputs"])
-        self.output_times = self._output_times(ti["time_begin"], sn["time_first"], sn["delta_time"])[self.n_outputs:]
+        times = self._output_times(ti["time_begin"], sn["time_first"], sn["delta_time"])
+        # a checkpoint is written after the outputs of its step, so a restart continues after its time
+        self.output_times = [t for t in times if t > self.state.t] if checkpoint is not None else times
         self.snapshots = []
         self.stats_dt = cfg["Statistics"]["delta_time"]
         self._next_stats = float(info.get("next_statistics_time", self.state.t))
@@ -145,10 +147,7 @@ class Simulation:
         return cls(cfg, output_dir=run_dir, progress=progress, checkpoint=(snap, info))
 
     def _output_times(self, t_begin, first, delta):
-        """All snapshot times of the run from time_begin: time_first + k delta before time_end, then time_end.
-
-        The list depends only on the config, so a restarted run drops the n_outputs already written.
-        """
+        """All snapshot times of the run from time_begin: time_first + k delta before time_end, then time_end."""
         k = np.arange(int(np.floor((self.time_end - first) / delta + 1e-9)) + 1)
         tol = 1e-12 * max(1.0, abs(self.time_end))
         times = [float(t) for t in first + k * delta if t >= t_begin - tol and t < self.time_end - tol]

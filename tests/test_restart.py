@@ -87,6 +87,9 @@ def test_corrupt_checkpoint_is_detected_and_skipped(tmp_path):
         ckpt.read_checkpoint(files[0])
     good, problems = ckpt.latest_valid(tmp_path / "r" / "restart")
     assert good == files[1] and len(problems) == 1
+    out = subprocess.run([sys.executable, "-m", "dtfehydro.cli", "restart", str(files[0])], capture_output=True,
+                         text=True)
+    assert out.returncode == 2 and f"newest valid checkpoint is {files[1]}" in out.stderr
     os.truncate(files[1], 1000)
     good, problems = ckpt.latest_valid(tmp_path / "r" / "restart")
     assert good == files[2] and len(problems) == 2

@@ -1,0 +1,69 @@
+"""Interstellar runs in physical units: config quantities, the paper's set-up, the thermal energy budget."""
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import yaml
+
+from dtfehydro.config import ConfigError, load_config
+from dtfehydro.phase import phase_summary
+from dtfehydro.run import Simulation, initial_snapshot, read_statistics
+from dtfehydro.units import temperature_from_internal_energy
+
+SMALL = ["InitialConditions:parameters:glass_n:125", "InitialConditions:parameters:glass_tiles:2",
+         "InitialConditions:parameters:glass_file:", "TimeIntegration:time_end:3 Myr", "Snapshots:delta_time:1 Myr",
+         "Restarts:delta_time:0", "Statistics:delta_time:0"]
+
+
+def test_paper_setup_in_code_units():
+    """0.6 kpc, n_H = 0.3, 1e4 K, 64,000 particles: m = 1.4 m_H n_H L^3 / N = 35.05 Msun (physics.md §4)."""
+    cfg = load_config("configs/ism_two_phase.yaml", ["InitialConditions:parameters:glass_n:1000",
+                                                     "InitialConditions:parameters:glass_tiles:4",
+                                                     "InitialConditions:parameters:glass_file:"])
+    assert abs(cfg["TimeIntegration"]["time_end"] * 977.7922216807891 / 15.0 - 1) < 1e-9  # kpc/(km/s) = 977.79 Myr
+    snap = initial_snapshot(cfg)
+    assert len(snap) == 64000 and np.allclose(snap.box, 0.6)
+    assert abs(snap.masses[0] * 1e10 / 35.05 - 1) < 1e-3
+    temp = temperature_from_internal_energy(snap.internal_energy, mu=1.4 / 1.1, units=snap.units)
+    assert np.allclose(temp, 1e4, rtol=1e-9)
+
+
+@pytest.mark.parametrize("override, needle", [
+    ("TimeIntegration:time_end:15 kpc", "not a time"),
+    ("InitialConditions:parameters:n_H:0.3 K", "not a number density"),
+    ("InitialConditions:parameters:box:1 Myr", "not a length"),
+])
+def test_incompatible_units_are_reported(override, needle):
+    with pytest.raises(ConfigError, match=needle):
+        load_config("configs/ism_two_phase.yaml", [override])
+
+
+def test_incompatible_units_exit_2():
+    out = subprocess.run([sys.executable, "-m", "dtfehydro.cli", "run", "configs/ism_two_phase.yaml", "--dry-run",
+                          "-P", "TimeIntegration:time_end:15 kpc"], capture_output=True, text=True)
+    assert out.returncode == 2 and "Traceback" not in out.stderr and "time_end" in out.stderr
+
+
+@pytest.mark.parametrize("scheme", ["sph", "dtfe"])
+def test_cooling_run_energy_budget(tmp_path, scheme):
+    """A small ISM box cools: E_kin + E_int + radiated - injected is conserved to round-off, momentum too,
+    and the gas approaches T_eq(n_H = 0.3) of the dm72 model from 1e4 K."""
+    cfg = load_config("configs/ism_two_phase.yaml", SMALL + [f"Hydro:scheme:{scheme}"])
+    sim = Simulation(cfg, output_dir=str(tmp_path / scheme), progress=False)
+    snaps = sim.run()
+    st = read_statistics(tmp_path / scheme / "statistics.txt")
+    budget = st["total_energy"] + st["radiated_energy"] - st["injected_energy"]
+    assert np.abs(budget / budget[0] - 1).max() < 1e-12
+    assert st["radiated_energy"][-1] > 0.3 * st["internal_energy"][0]
+    mom = np.stack([st["momentum_x"], st["momentum_y"], st["momentum_z"]])
+    assert np.abs(mom).max() < 1e-12 * st["mass"][0] * np.sqrt(2 * st["internal_energy"][0] / st["mass"][0])
+    s = phase_summary(snaps[-1])
+    assert 1300 < s["T_min"] and s["T_max"] < 7000  # cooled from 1e4 K towards T_eq(0.3) = 1378 K
+
+
+def test_ism_config_is_valid():
+    raw = yaml.safe_load(open("configs/ism_two_phase.yaml"))
+    assert raw["Hydro"]["scheme"] == "sph" and raw["Cooling"]["model"] == "dm72"
+    cfg = load_config("configs/ism_two_phase.yaml")
+    assert cfg["Cooling"]["G0"] == 1.7 and cfg["Cooling"]["minimal_temperature"] == 10.0
