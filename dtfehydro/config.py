@@ -97,6 +97,8 @@ SCHEMA = {
                          "Inutsuka 2002"),
         "G0": Key(float, 1.7, _non_negative, doc="FUV field in Habing units (dm72)"),
         "cosmic_ray_ionization_rate": Key(float, 1.8e-17, _non_negative, doc="zeta per H atom [s^-1] (dm72)"),
+        "electron_fraction": Key(float, 0.0, lambda v: None if 0 <= v <= 1.2 else "must be in [0, 1.2]",
+                                 doc="dm72: prescribed x_e; 0 = from ionization balance (default)"),
         "minimal_temperature": Key(float, 10.0, _positive, unit="temperature"),
         "mean_molecular_weight": Key(float, 1.4 / 1.1, _positive, doc="mu in m_H (neutral gas, He/H = 0.1)"),
         "hydrogen_mass_fraction": Key(float, 1.0 / 1.4, lambda v: None if 0 < v <= 1 else "must be in (0, 1]"),

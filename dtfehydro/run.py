@@ -1,7 +1,7 @@
 """Running a simulation from a resolved config: outputs, statistics, logs, progress and checkpoints.
 
 A run directory holds ``used_parameters.yml``, ``run.log``, ``timesteps.txt`` (one line per step),
-``statistics.txt`` (mass, momentum, kinetic/internal/total energy), the snapshots
+``statistics.txt`` (mass, momentum, kinetic/internal/total and radiated/injected energy), the snapshots
 ``<subdir>/<basename>_NNNN.hdf5`` and the checkpoints ``restart/checkpoint_SSSSSS.hdf5`` (written every
 ``Restarts:delta_time`` of simulation time, every ``Restarts:delta_hours`` of wall clock, at the end,
 on SIGINT/SIGTERM and when a run fails). A restarted run is bitwise identical to an uninterrupted one.
@@ -29,7 +29,9 @@ from .validation import check_field, check_particles
 
 log = logging.getLogger("dtfehydro")
 
+
 def make_scheme(hydro):
+    """The hydro scheme of a resolved Hydro section; both share the interface the integrator drives."""
     if hydro["scheme"] == "dtfe":
         return DTFEScheme(hydro["adiabatic_index"], hydro["viscosity_C1"], hydro["viscosity_C2"])
     if hydro["scheme"] == "sph":
@@ -51,7 +53,8 @@ def make_thermal(cfg, units):
     c = cfg["Cooling"]
     if c["model"] == "none":
         return None
-    model = thermo.DM72(G0=c["G0"], zeta=c["cosmic_ray_ionization_rate"]) if c["model"] == "dm72" else thermo.KI02()
+    model = (thermo.DM72(G0=c["G0"], zeta=c["cosmic_ray_ionization_rate"], electron_fraction=c["electron_fraction"])
+             if c["model"] == "dm72" else thermo.KI02())
     gas = {"mu": c["mean_molecular_weight"], "gamma": cfg["Hydro"]["adiabatic_index"], "X_H": c["hydrogen_mass_fraction"]}
 
     def thermal(u, rho, dt):
@@ -143,8 +146,7 @@ class Simulation:
             here = os.path.dirname(os.path.abspath(path))
             sub = os.path.normpath(cfg["Restarts"]["subdir"])
             output_dir = here[: -len(sub)].rstrip(os.sep) if here.endswith(os.sep + sub) else os.path.dirname(here)
-        run_dir = output_dir
-        return cls(cfg, output_dir=run_dir, progress=progress, checkpoint=(snap, info))
+        return cls(cfg, output_dir=output_dir, progress=progress, checkpoint=(snap, info))
 
     def _output_times(self, t_begin, first, delta):
         """All snapshot times of the run from time_begin: time_first + k delta before time_end, then time_end."""

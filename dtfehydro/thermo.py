@@ -98,7 +98,8 @@ class DM72:
     zeta (1 - x) + k_ci n_e (1 - x) = alpha_B n_e x, with case-B recombination
     alpha_B = 2.54e-13 T4^(-0.8163 - 0.0208 ln T4) (Draine 2011, Physics of the ISM, eq. 14.6) and
     collisional ionization k_ci = 5.85e-11 sqrt(T) exp(-157809/T)/(1 + sqrt(T/1e5)) (Cen 1992).
-    Helium is left out of the balance.
+    Helium is left out of the balance. ``electron_fraction`` > 0 prescribes x_e instead (the constant-x_e
+    DM72 curves; Gerritsen & Icke 1997 use 0.1, FLASH-type ISM boxes 0.01).
 
     Heating per H: photoelectric Gamma_pe = 1e-24 eps(psi, T) G0 exp[-(T/2e4)^2] (W95 eq. 1-2 with Fi's
     high-T cut-off, physics.md 2), psi = G0 sqrt(T)/n_e, plus cosmic rays zeta x_HI q_HI with
@@ -116,13 +117,14 @@ class DM72:
     silicon: float = GS98["Si"]
     iron: float = GS98["Fe"]
     grain_recombination: bool = False
+    electron_fraction: float = 0.0    # > 0: prescribed x_e instead of the ionization balance
     name = "dm72"
     kind = _DM72
 
     @property
     def params(self) -> np.ndarray:
         return np.array([self.G0, self.zeta, self.carbon, self.oxygen, self.silicon, self.iron,
-                         float(self.grain_recombination)], dtype=np.float64)
+                         float(self.grain_recombination), self.electron_fraction], dtype=np.float64)
 
 
 MODELS = {"dm72": DM72, "ki02": KI02}
@@ -181,9 +183,13 @@ def _cie(T):
 
 @njit(cache=True)
 def _dm72(n, T, p):
-    G0, zeta, a_c, a_o, a_si, a_fe, grain_rec = p[0], p[1], p[2], p[3], p[4], p[5], p[6]
-    x = _ionized_hydrogen(n, T, zeta, a_c)
-    x_e = x + a_c
+    G0, zeta, a_c, a_o, a_si, a_fe, grain_rec, x_e_fixed = p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7]
+    if x_e_fixed > 0.0:  # prescribed electron fraction (Gerritsen & Icke 1997 use 0.1), H+ makes up the rest
+        x_e = x_e_fixed
+        x = min(max(x_e - a_c, 0.0), 1.0)
+    else:
+        x = _ionized_hydrogen(n, T, zeta, a_c)
+        x_e = x + a_c
     n_e = x_e * n
     n_h0 = (1.0 - x) * n
     rt = math.sqrt(T)

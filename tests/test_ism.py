@@ -67,3 +67,17 @@ def test_ism_config_is_valid():
     assert raw["Hydro"]["scheme"] == "sph" and raw["Cooling"]["model"] == "dm72"
     cfg = load_config("configs/ism_two_phase.yaml")
     assert cfg["Cooling"]["G0"] == 1.7 and cfg["Cooling"]["minimal_temperature"] == 10.0
+
+
+def test_prescribed_electron_fraction_variant():
+    """Cooling:electron_fraction prescribes x_e (constant-x_e DM72 curves): x_e = 0.05 keeps n_H = 0.3
+    thermally unstable with a cooler equilibrium than the ionization-balance model."""
+    from dtfehydro.thermo import DM72, electron_fraction, equilibrium_curve, equilibrium_temperature
+
+    model = DM72(electron_fraction=0.05)
+    assert np.allclose(electron_fraction(np.array([0.3, 10.0]), np.array([8000.0, 100.0]), model), 0.05)
+    low, high = equilibrium_curve(np.logspace(-2, 4, 121), model).unstable_n_H
+    assert low < 0.3 < high
+    assert equilibrium_temperature(0.3, model) < 0.5 * equilibrium_temperature(0.3, DM72())
+    cfg = load_config("configs/ism_two_phase.yaml", ["Cooling:electron_fraction:0.05"])
+    assert cfg["Cooling"]["electron_fraction"] == 0.05
