@@ -41,6 +41,7 @@ class Tessellation:
     ext_points, ext_simplices, ext_neighbors, ext_orig : the triangulation Qhull built (with ghosts for
         periodic boxes) used for point location; ext_orig maps its vertices to real particles.
     margin    : ghost margin used (0 for an open set).
+    margin_needed : largest circumradius of a kept simplex, the smallest margin that verifies (0 if open).
     """
 
     dim: int
@@ -53,6 +54,7 @@ class Tessellation:
     ext_neighbors: np.ndarray
     ext_orig: np.ndarray
     margin: float
+    margin_needed: float = 0.0
 
     def vertex_coordinates(self, positions):
         """Unwrapped vertex coordinates (M, D+1, D) of the simplices for the given positions."""
@@ -158,7 +160,13 @@ def _canonical_order(orig_v, img_v, d):
     key, _, _ = _vertex_keys(orig_v, img_v, d)
     within = np.argsort(key, axis=1)
     key = np.take_along_axis(key, within, axis=1)
-    rows = np.lexsort(key.T[::-1])
+    if key.max() < 2**31:  # pack pairs of keys into one int64 each: a 2-key lexsort instead of D+1 keys
+        packed = [key[:, k] << 32 | key[:, k + 1] for k in range(0, key.shape[1] - 1, 2)]
+        if key.shape[1] % 2:
+            packed.append(key[:, -1])
+        rows = np.lexsort(packed[::-1])
+    else:
+        rows = np.lexsort(key.T[::-1])
     within = within[rows]
     simp = np.take_along_axis(orig_v[rows], within, axis=1)
     images = np.take_along_axis(img_v[rows], within[:, :, None], axis=1)
@@ -220,8 +228,8 @@ def delaunay(positions, box=None, *, margin=None, check=True):
             tiles = _tiles(pts[ext[keep]], vol_box)
         if np.all(need <= m) and tiles:
             simp, images = _canonical_order(orig[ext[keep]], img[ext[keep]], d)
-            tess = Tessellation(d, n, b, simp, images, pts, ext,
-                                tri.neighbors.astype(np.int64), orig.astype(np.int64), float(m.max()))
+            tess = Tessellation(d, n, b, simp, images, pts, ext, tri.neighbors.astype(np.int64),
+                                orig.astype(np.int64), float(m.max()), float(need.max()))
             _check_vertices(tess, n, simplex_volumes(tess.vertex_coordinates(x)))
             return tess
         if np.all(m >= b):

@@ -75,15 +75,19 @@ class DTFEScheme:
         self.gamma = float(gamma)
         self.C1 = float(viscosity_C1)
         self.C2 = float(viscosity_C2)
-        self._margin = None  # last verified ghost margin: the next step's first guess
+        self._margin_spacings = None  # ghost margin the last tessellation needed, in mean spacings
 
     def geometry(self, x, m, box):
         """Re-triangulate and compute volumes, gradients, W_i and the DTFE densities.
 
-        The tessellation is returned in canonical order, so the margin guess never changes the result.
+        The ghost-margin guess follows what the previous step needed; the tessellation is returned in
+        canonical order, so the guess never changes the result.
         """
-        tess = delaunay(x, box, check=False, margin=self._margin)
-        self._margin = tess.margin if box is not None else None
+        spacing = None if box is None else (float(np.prod(box)) / len(x)) ** (1.0 / x.shape[1])
+        guess = None if self._margin_spacings is None else self._margin_spacings * spacing
+        tess = delaunay(x, box, check=False, margin=guess)
+        if box is not None:  # next step's first guess: 15% above what this one needed
+            self._margin_spacings = 1.15 * tess.margin_needed / spacing
         vol, grad = volume_gradients(tess.vertex_coordinates(x))
         W = contiguous_volumes(tess, x, volumes=vol)
         return DTFEGeometry(tess, vol, grad, W, (tess.dim + 1) * m / W)
