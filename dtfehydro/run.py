@@ -287,7 +287,7 @@ class Simulation:
                 self.write_checkpoint("end of run")
         except (TimeStepError, FloatingPointError, ValueError) as exc:
             path = self.write_checkpoint(f"failed: {exc}")
-            log.error("%s; wrote %s", exc, path)
+            log.info("run failed: %s; wrote %s", exc, path)  # the caller reports the error
             raise RuntimeError(f"{exc}; state written to {path}") from None
         finally:
             for s, h in old.items():

@@ -183,3 +183,16 @@ def test_sod_initial_conditions():
     assert left.sum() == 711 and np.isclose(np.diff(x[(x > 0.5) & (x < 1)]).mean() / np.diff(x[left]).mean(), 8.0,
                                             rtol=0.02)
     assert np.allclose(np.sort(x), np.sort(2.0 - x))  # mirror-symmetric about x = 1
+
+
+def test_time_step_collapse_stops_cleanly_with_checkpoint(tmp_path):
+    """dt below dt_min: a clear error naming both, and a checkpoint of the state (never a hang)."""
+    from dtfehydro import checkpoint as ckpt
+
+    cfg = load_config("configs/sod_1d.yaml", ["InitialConditions:parameters:n:100", "TimeIntegration:dt_min:1e-2",
+                                              "TimeIntegration:dt_max:1e-1"])
+    sim = Simulation(cfg, output_dir=str(tmp_path / "c"), progress=False)
+    with pytest.raises(RuntimeError, match="fell below dt_min"):
+        sim.run()
+    path, _ = ckpt.latest_valid(tmp_path / "c" / "restart")
+    assert ckpt.read_checkpoint(path)[1]["reason"].startswith("failed: time step")
