@@ -10,7 +10,7 @@ from .integrator import Integrator, State
 from .schemes.dtfe import DTFEScheme
 from .schemes.sph import SPHScheme
 from .sph import smoothing_lengths, sph_density
-from .tessellation import _ghosts, _morton_order, delaunay
+from .tessellation import _ghosts, delaunay
 
 
 class _Timer:

@@ -122,10 +122,23 @@ def _cmd_compare(args):
 
 
 def _compare_text(summary):
-    lines = [f"{k}: {v}" for k, v in summary.items() if isinstance(v, (str, int, float))]
-    for key in ("sectors", "truth"):
-        if key in summary:
-            lines.append(f"{key}: {json.dumps(summary[key], default=str)}")
+    """The sector table (and the errors against the truth, for synthetic snapshots) as aligned text."""
+    lines = [f"{summary['snapshot']}: N = {summary['n']}, {summary['dim']}D, <rho> = {summary['mean_density']:.6g}, "
+             f"SPH neighbours {summary['n_neighbours']}",
+             f"{'sector':<32s} {'count':>7s} {'mass frac':>9s} {'DTFE/SPH median':>15s} {'5%':>7s} {'95%':>7s}"]
+    def num(v, width):
+        return f"{v:{width}.3f}" if v is not None else " " * (width - 1) + "-"
+
+    for r in summary["sectors"]:
+        lines.append(f"{r['sector']}: {r['name']:<29s} {r['count']:7d} {r['mass_fraction']:9.3f} "
+                     f"{num(r['ratio_median'], 15)} {num(r['ratio_p05'], 7)} {num(r['ratio_p95'], 7)}")
+    if summary.get("truth"):
+        lines.append(f"{'median |log10 rho/rho_true|':<32s} {'count':>7s} {'DTFE':>7s} {'SPH':>7s}  closer")
+        for group in ("by_structure", "by_sector"):
+            for r in summary["truth"][group]:
+                lines.append(f"{r['name']:<32s} {r['count']:7d} {num(r['median_abs_log_err_dtfe'], 7)} "
+                             f"{num(r['median_abs_log_err_sph'], 7)}  {r['closer']}")
+    lines.append(f"figures and tables in {summary['out_dir']}")
     return "\n".join(lines)
 
 

@@ -129,3 +129,19 @@ def test_thermo_equilibrium_json(tmp_path):
     assert set(res) == {"n_H", "T_eq", "P_eq_over_k", "P_min_over_k", "P_max_over_k", "unstable_n_H"}
     assert abs(res["P_max_over_k"] / 5007 - 1) < 5e-3 and abs(res["P_min_over_k"] / 1597 - 1) < 5e-3
     assert res["n_H"][0] == 0.01 and abs(res["n_H"][-1] - 1e4) < 1e-6 and (tmp_path / "eq.png").exists()
+
+
+def test_ics_synthetic_and_compare_text(tmp_path):
+    """`ics synthetic` then `compare`: readable sector and truth tables; a snapshot without truth works too."""
+    snap = tmp_path / "synth.hdf5"
+    out = _cli("ics", "synthetic", "--n", "3000", "--dim", "3", "-o", str(snap))
+    assert out.returncode == 0, out.stderr
+    out = _cli("compare", str(snap), "--out", str(tmp_path / "c"), "--npix", "48")
+    assert out.returncode == 0, out.stderr
+    assert "4: high density" in out.stdout and "filament" in out.stdout and "closer" in out.stdout
+    for name in ("fig1_density_maps.png", "fig2_sectors.png", "sectors.json", "sectors.csv", "truth.csv"):
+        assert (tmp_path / "c" / name).exists(), name
+    plain = tmp_path / "plain.hdf5"
+    write_snapshot(plain, positions=np.random.default_rng(0).random((2000, 3)), masses=1.0, box=1.0)
+    out = _cli("compare", str(plain), "--out", str(tmp_path / "p"), "--npix", "32")
+    assert out.returncode == 0 and "1: low density" in out.stdout and "closer" not in out.stdout, out.stderr
