@@ -98,13 +98,19 @@ def sph_density(positions, masses, box=None, n_neighbours=None):
     convention (support 2h).
     """
     pos, m, box = check_particles(positions, masses, box)
+    rho, h, _ = hk89_density(pos, m, box, _n_neighbours(n_neighbours, pos.shape[1], pos.shape[0]))
+    return rho, h
+
+
+def hk89_density(pos, m, box, n):
+    """:func:`sph_density` on validated arrays with n neighbours; also returns the k-NN lists (N, n)
+    (row i: the particles within 2 h_i, i first), which the SPH hydro scheme builds its pairs from."""
     npart, dim = pos.shape
-    n = _n_neighbours(n_neighbours, dim, npart)
     h, _, dist, idx = _knn_smoothing(pos, box, n)
     w = m4_kernel(dist, h[:, None], dim)                       # W(r_ij, h_i), shape (N, n)
     gather = (w * m[idx]).sum(axis=1)
     scatter = np.bincount(idx.ravel(), weights=(w * m[:, None]).ravel(), minlength=npart)
-    return 0.5 * (gather + scatter), h
+    return 0.5 * (gather + scatter), h, idx
 
 
 def sph_field(positions, masses, rho, h, points, box=None, *, quantity=None):

@@ -25,10 +25,9 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 from numba import njit, prange
-from scipy.spatial import cKDTree
 
 from ..kernels import m4_dwdr
-from ..sph import DEFAULT_NEIGHBOURS, sph_density
+from ..sph import DEFAULT_NEIGHBOURS, hk89_density
 
 #: eps in the denominator of mu_ij (Monaghan 1992; Fi's epssph), keeps mu finite as r_ij -> 0.
 VISCOSITY_EPS = 0.01
@@ -261,10 +260,8 @@ class SPHScheme:
         union of the lists holds every pair with a non-zero W̄_ij.
         """
         m = np.ascontiguousarray(np.broadcast_to(np.asarray(m, dtype=np.float64), (len(x),)))
-        rho, h = sph_density(x, m, box, self.n_neighbours)
         n_s = DEFAULT_NEIGHBOURS[x.shape[1]] if self.n_neighbours is None else int(self.n_neighbours)
-        parallel = len(x) * n_s >= PARALLEL_MIN_PAIRS
-        _, neighbours = cKDTree(x, boxsize=box).query(x, k=n_s, workers=-1 if parallel else 1)
+        rho, h, neighbours = hk89_density(x, m, box, n_s)
         rows, cols = np.nonzero(_run(_owned_neighbours, neighbours.size, neighbours))
         pair_i, pair_j = rows.astype(np.int64), neighbours[rows, cols].astype(np.int64)
         periodic = box is not None
