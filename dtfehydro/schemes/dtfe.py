@@ -28,6 +28,7 @@ from ..dtfe import contiguous_volumes
 from ..geometry import volume_gradients
 from ..sph import DEFAULT_NEIGHBOURS
 from ..tessellation import delaunay
+from . import IdealGas
 
 
 @dataclass
@@ -62,7 +63,7 @@ def _scatter(simplices, weights, n):
     return np.stack([np.bincount(flat, weights=w[:, k], minlength=n) for k in range(d)], axis=1)
 
 
-class DTFEScheme:
+class DTFEScheme(IdealGas):
     """DTFE hydro scheme: geometry, forces and the compatible energy equation."""
 
     name = "dtfe"
@@ -72,7 +73,7 @@ class DTFEScheme:
     max_compression = 2.0
 
     def __init__(self, gamma, viscosity_C1=0.25, viscosity_C2=1.0):
-        self.gamma = float(gamma)
+        super().__init__(gamma)
         self.C1 = float(viscosity_C1)
         self.C2 = float(viscosity_C2)
         self._margin_spacings = None  # ghost margin the last tessellation needed, in mean spacings
@@ -91,12 +92,6 @@ class DTFEScheme:
         vol, grad = volume_gradients(tess.vertex_coordinates(x))
         W = contiguous_volumes(tess, x, volumes=vol)
         return DTFEGeometry(tess, vol, grad, W, (tess.dim + 1) * m / W)
-
-    def pressure(self, geo, u):
-        return (self.gamma - 1.0) * geo.density * u
-
-    def sound_speed(self, geo, u):
-        return np.sqrt(self.gamma * (self.gamma - 1.0) * np.maximum(u, 0.0))
 
     def volume_rates(self, geo, v):
         """dV_m/dt for velocities v (Eq. in physics.md §0)."""

@@ -28,6 +28,7 @@ from numba import njit, prange
 
 from ..kernels import m4_dwdr
 from ..sph import DEFAULT_NEIGHBOURS, hk89_density
+from . import IdealGas
 
 #: eps in the denominator of mu_ij (Monaghan 1992; Fi's epssph), keeps mu finite as r_ij -> 0.
 VISCOSITY_EPS = 0.01
@@ -241,13 +242,13 @@ def _pair_sum(geo, on_i, on_j):
 # --------------------------------------------------------------------------------------------
 # the scheme
 # --------------------------------------------------------------------------------------------
-class SPHScheme:
+class SPHScheme(IdealGas):
     """HK89 SPH with Monaghan viscosity: geometry, forces and the compatible energy equation."""
 
     name = "sph"
 
     def __init__(self, gamma, viscosity_alpha=1.0, viscosity_beta=2.0, balsara_switch=False, n_neighbours=None):
-        self.gamma = float(gamma)
+        super().__init__(gamma)
         self.alpha = float(viscosity_alpha)
         self.beta = float(viscosity_beta)
         self.balsara_switch = bool(balsara_switch)
@@ -269,12 +270,6 @@ class SPHScheme:
         sep, dist, slope = _run(_pair_geometry, pair_i.size, x, h, np.ascontiguousarray(boxv), periodic,
                                 pair_i, pair_j)
         return SPHGeometry(m, rho, h, pair_i, pair_j, sep, dist, slope)
-
-    def pressure(self, geo, u):
-        return (self.gamma - 1.0) * geo.density * u
-
-    def sound_speed(self, geo, u):
-        return np.sqrt(self.gamma * (self.gamma - 1.0) * np.maximum(u, 0.0))
 
     def radial_velocities(self, geo, v):
         """v_ij . r_ij for every pair."""
