@@ -1,16 +1,24 @@
 """Benchmarks (``dtfehydro bench ...``): per-stage wall times, measured for the compared methods in one run."""
+import json
+import os
+import subprocess
+import sys
+import tempfile
 import time
 
 import numpy as np
 from scipy.spatial import Delaunay
 
+from . import thermo
 from .dtfe import contiguous_volumes, dtfe_slice
-from .geometry import simplex_volumes
+from .geometry import simplex_volumes, volume_gradients
 from .integrator import Integrator, State
 from .schemes.dtfe import DTFEScheme
 from .schemes.sph import SPHScheme
+from .snapshot import Snapshot, UnitSystem, write_snapshot
 from .sph import smoothing_lengths, sph_density
 from .tessellation import _ghosts, delaunay
+from .units import internal_energy_from_temperature, mass_density_from_nH
 
 
 class _Timer:
@@ -48,25 +56,34 @@ def bench_density(n, dim, seed=0, npix=256):
     t = _Timer()
     spacing = (1.0 / n) ** (1.0 / dim)
     t("ghosts", _ghosts, x, box, np.full(dim, 1.9 * spacing))
-    tess = t("triangulation (ghosts + Qhull + verification)", delaunay, x, box)
+    tess_q = t("triangulation, qhull backend", delaunay, x, box, backend="qhull")
+    tess = t("triangulation, bowyer-watson", delaunay, x, box, backend="bowyer-watson")
     vol_w = t("volumes W_i", contiguous_volumes, tess, x)
     rho = t("densities", lambda: (dim + 1) * m / vol_w)
     if dim >= 2:
+        t("point-location mesh (on demand)", tess.location_mesh)
         t(f"slice interpolation {npix}x{npix}", dtfe_slice, x, m, box, npix=npix, tess=tess, density=rho)
     t("SPH neighbour search", smoothing_lengths, x, box)
     t("SPH density", sph_density, x, m, box)
-    pipeline = sum(t.stages[k] for k in ("triangulation (ghosts + Qhull + verification)", "volumes W_i", "densities"))
+    pipeline = sum(t.stages[k] for k in ("triangulation, bowyer-watson", "volumes W_i", "densities"))
     base = _Timer()
-    rho_b = base("baseline (15% ghosts + scipy Delaunay + np.add.at)", baseline_density, x, box)
+    rho_b = base(BASELINE, baseline_density, x, box)
     agree = float(np.max(np.abs(rho_b / rho - 1.0)))
     stages = {**t.stages, **base.stages}
     return {"n": n, "dim": dim, "stages": stages, "summary": {
         "DTFE density pipeline [s]": round(pipeline, 3),
-        "baseline [s]": round(base.stages["baseline (15% ghosts + scipy Delaunay + np.add.at)"], 3),
-        "speed-up vs baseline": round(base.stages["baseline (15% ghosts + scipy Delaunay + np.add.at)"] / pipeline, 2),
+        "baseline [s]": round(base.stages[BASELINE], 3),
+        "speed-up vs baseline": round(base.stages[BASELINE] / pipeline, 2),
+        "bowyer-watson vs qhull triangulation": round(t.stages["triangulation, qhull backend"]
+                                                      / t.stages["triangulation, bowyer-watson"], 2),
+        "backends identical": bool(np.array_equal(tess.simplices, tess_q.simplices)
+                                   and np.array_equal(tess.images, tess_q.images)),
         "ghost margin [mean spacings]": round(tess.margin / spacing, 3),
         "points triangulated (with ghosts)": int(len(tess.ext_points)),
         "max |rho/rho_baseline - 1|": agree}}
+
+
+BASELINE = "baseline (15% ghosts + scipy Delaunay + np.add.at)"
 
 
 class _TimedScheme:
@@ -106,11 +123,32 @@ def _random_flow(n, dim, seed, gamma):
                  np.ones(dim))
 
 
+def _other_stages(state, dim):
+    """Stages outside the schemes, timed once on a step's particles: the DTFE geometry split into its
+    parts, the radiative update (dm72 at ISM conditions, 0.1 Myr) and a snapshot write."""
+    t = _Timer()
+    x, box = state.x, state.box
+    tess = t("DTFE geometry: triangulation", delaunay, x, box, check=False)
+    vol, _ = t("DTFE geometry: volumes and gradients", volume_gradients, tess.vertex_coordinates(x))
+    t("DTFE geometry: W_i", contiguous_volumes, tess, x, volumes=vol)
+    units, n = UnitSystem(), len(x)
+    rng = np.random.default_rng(1)
+    rho = mass_density_from_nH(0.3 * np.exp(rng.standard_normal(n)), units=units)
+    u = internal_energy_from_temperature(10 ** rng.uniform(2.0, 4.0, n), units=units)
+    thermo.integrate_internal_energy(u[:100], rho[:100], 1e-4, units)  # compile
+    t("thermal update (dm72, 0.1 Myr)", thermo.integrate_internal_energy, u, rho, 1e-4, units)
+    snap = Snapshot(x, state.v, state.m, state.u, state.ids, box)
+    with tempfile.TemporaryDirectory() as tmp:
+        t("snapshot write (HDF5)", write_snapshot, os.path.join(tmp, "snap.hdf5"), snap)
+    return t.stages
+
+
 def bench_step(n, dim, steps=3, seed=0, gamma=5.0 / 3.0):
     """Seconds per KDK step of the DTFE and SPH schemes on the same particles, split by scheme stage.
 
     Each step is one geometry (re-triangulation or neighbour search, with densities), two force and two
-    energy-equation evaluations and one time-step estimate; the initial geometry is not timed.
+    energy-equation evaluations and one time-step estimate; the initial geometry is not timed. The DTFE
+    geometry's parts, a radiative update and a snapshot write are timed once on the same particles.
     """
     if steps < 1:
         raise ValueError(f"steps must be >= 1, got {steps}")
@@ -134,4 +172,88 @@ def bench_step(n, dim, steps=3, seed=0, gamma=5.0 / 3.0):
         summary[f"{label} [s/step]"] = round(wall, 3)
         summary[f"{label} {'simplices' if scheme.name == 'dtfe' else 'pairs'}"] = int(geo.n_elements)
     summary["DTFE/SPH time per step"] = round(summary["DTFE [s/step]"] / summary["SPH [s/step]"], 2)
+    if dim >= 2:
+        stages.update(_other_stages(state, dim))
     return {"n": n, "dim": dim, "steps": steps, "stages": stages, "summary": summary}
+
+
+_MEMORY_PROBE = """
+import json, sys
+from dtfehydro.bench import _random_flow
+from dtfehydro.integrator import Integrator
+from dtfehydro.schemes.dtfe import DTFEScheme
+
+def kib(field):
+    with open("/proc/self/status") as fh:
+        return next(int(line.split()[1]) for line in fh if line.startswith(field))
+
+n, dim = int(sys.argv[1]), int(sys.argv[2])
+integ = Integrator(DTFEScheme(5.0 / 3.0))
+integ.step(_random_flow(500, dim, 1, 5.0 / 3.0), 1e-4)  # compile / load the numba kernels
+base = kib("VmRSS:")
+state = _random_flow(n, dim, 0, 5.0 / 3.0)
+integ.geometry(state)
+with open("/proc/self/clear_refs", "w") as fh:  # reset the peak-RSS mark (Linux)
+    fh.write("5")
+before = kib("VmRSS:")
+integ.step(state, integ.timestep(state))
+print(json.dumps({"base_kib": base, "before_kib": before, "peak_kib": kib("VmHWM:")}))
+"""
+
+
+def peak_memory(n, dim):
+    """Resident memory of one DTFE step per particle, measured in a fresh interpreter (Linux /proc):
+    what the state and the geometry hold between steps, and the peak during the step above that."""
+    if not os.path.exists("/proc/self/clear_refs"):
+        return {"peak memory": "not measurable here (needs Linux /proc)"}
+    out = subprocess.run([sys.executable, "-c", _MEMORY_PROBE, str(n), str(dim)], capture_output=True,
+                         text=True, check=True)
+    r = json.loads(out.stdout.strip().splitlines()[-1])
+    return {"peak RSS during the step [MiB]": round(r["peak_kib"] / 1024, 1),
+            "state + geometry held between steps [bytes/particle]": round(1024 * (r["before_kib"] - r["base_kib"]) / n),
+            "step peak above that [bytes/particle]": round(1024 * (r["peak_kib"] - r["before_kib"]) / n),
+            "peak above the empty process [bytes/particle]": round(1024 * (r["peak_kib"] - r["base_kib"]) / n)}
+
+
+def bench_scaling(sizes=(16000, 64000, 256000), dims=(2, 3), steps=1, seed=0, plot=None):
+    """Density pipeline, baseline and one hydro step of each scheme for every N and D; time per particle,
+    optionally plotted against N (``plot``: PNG path)."""
+    rows = []
+    for dim in dims:
+        for n in sizes:
+            dens = bench_density(n, dim, seed=seed)
+            step = bench_step(n, dim, steps=steps, seed=seed)
+            rows.append({"n": n, "dim": dim,
+                         "DTFE density": dens["summary"]["DTFE density pipeline [s]"],
+                         "baseline density": dens["summary"]["baseline [s]"],
+                         "qhull triangulation": round(dens["stages"]["triangulation, qhull backend"], 3),
+                         "DTFE step": step["summary"]["DTFE [s/step]"],
+                         "SPH step": step["summary"]["SPH [s/step]"],
+                         "stages": {**dens["stages"], **step["stages"]}})
+    if plot is not None:
+        _plot_scaling(rows, plot)
+    return rows
+
+
+def _plot_scaling(rows, path):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    dims = sorted({r["dim"] for r in rows})
+    fig, axes = plt.subplots(1, len(dims), figsize=(5.5 * len(dims), 4.2), squeeze=False)
+    for ax, dim in zip(axes[0], dims):
+        sub = [r for r in rows if r["dim"] == dim]
+        n = np.array([r["n"] for r in sub])
+        for key, style in (("DTFE density", "o-"), ("baseline density", "s--"), ("qhull triangulation", "^:"),
+                           ("DTFE step", "D-"), ("SPH step", "v-")):
+            ax.loglog(n, 1e6 * np.array([r[key] for r in sub]) / n, style, label=key)
+        ax.set_xlabel("N")
+        ax.set_ylabel("wall time per particle [us]")
+        ax.set_title(f"{dim}D, periodic random points")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)

@@ -161,19 +161,41 @@ def _cmd_ics(args):
     return 0
 
 
+def _cooling_of(config, model_name):
+    """(model, mu, X_H, label) from a run config's Cooling section, or the named model's defaults."""
+    from .config import load_config
+    from .run import cooling_model
+    from .thermo import MU_NEUTRAL, X_H, get_model
+
+    if config is None:
+        return get_model(model_name), MU_NEUTRAL, X_H, model_name
+    c = load_config(config)["Cooling"]
+    model = cooling_model(c)
+    if model is None:
+        raise ValueError(f"{config}: Cooling:model is 'none'")
+    return model, c["mean_molecular_weight"], c["hydrogen_mass_fraction"], f"{c['model']} of {config}"
+
+
+def _run_config_near(path):
+    """used_parameters.yml of the run directory holding a snapshot, if there is one."""
+    cand = os.path.join(os.path.dirname(os.path.abspath(path)), "used_parameters.yml")
+    return cand if os.path.exists(cand) else None
+
+
 def _cmd_thermo(args):
     from .thermo import equilibrium_summary, plot_equilibrium
 
-    summary = equilibrium_summary(args.model)
+    model, _, _, label = _cooling_of(args.config, args.model)
+    summary = equilibrium_summary(model)
     out = args.out or f"equilibrium_{args.model}.png"
-    plot_equilibrium(args.model, out)
+    plot_equilibrium(model, out)
     if args.json:
         print(json.dumps(summary))
         return 0
     lo, hi = summary["unstable_n_H"] or (None, None)
-    print(f"model {args.model}: P_max/k = {summary['P_max_over_k']:.5g} K cm^-3, P_min/k = "
+    print(f"model {label}: P_max/k = {summary['P_max_over_k']:.5g} K cm^-3, P_min/k = "
           f"{summary['P_min_over_k']:.5g} K cm^-3, thermally unstable for {lo:.4g} < n_H < {hi:.4g} cm^-3"
-          if lo is not None else f"model {args.model}: no thermally unstable range")
+          if lo is not None else f"model {label}: no thermally unstable range")
     print(f"plot: {out}")
     return 0
 
@@ -181,9 +203,11 @@ def _cmd_thermo(args):
 def _cmd_phase(args):
     from .phase import phase_summary, plot_phase
 
-    rows = [phase_summary(p) for p in args.snapshots]
+    config = args.config or (None if args.model else _run_config_near(args.snapshots[0]))
+    model, mu, x_h, label = _cooling_of(config, args.model or "dm72")
+    rows = [phase_summary(p, mu, x_h) for p in args.snapshots]
     if args.out:
-        plot_phase(args.snapshots, args.out, model=args.model)
+        plot_phase(args.snapshots, args.out, model=model, mu=mu, x_h=x_h, title=f"equilibrium curve: {label}")
     if args.json:
         print(json.dumps(rows, indent=2))
     else:
@@ -197,19 +221,33 @@ def _cmd_phase(args):
 
 
 def _cmd_bench(args):
-    from .bench import bench_density, bench_step
+    from .bench import bench_density, bench_scaling, bench_step, peak_memory
 
+    if args.what == "scaling":
+        rows = bench_scaling(tuple(args.n), tuple(args.dim), steps=args.steps, seed=args.seed, plot=args.out)
+        if args.json:
+            print(json.dumps(rows, indent=2))
+            return 0
+        keys = ("DTFE density", "baseline density", "qhull triangulation", "DTFE step", "SPH step")
+        print(f"{'D':>2} {'N':>8} " + " ".join(f"{k + ' [us/p]':>24}" for k in keys))
+        for r in rows:
+            print(f"{r['dim']:>2} {r['n']:>8} " + " ".join(f"{1e6 * r[k] / r['n']:>24.2f}" for k in keys))
+        if args.out:
+            print(f"plot: {args.out}")
+        return 0
     if args.what == "density":
         result = bench_density(args.n, args.dim, seed=args.seed, npix=args.npix)
     else:
         result = bench_step(args.n, args.dim, steps=args.steps, seed=args.seed)
+        if args.memory:
+            result["summary"].update(peak_memory(args.n, args.dim))
     if args.json:
         print(json.dumps(result, indent=2))
     else:
         for k, v in result["stages"].items():
-            print(f"{k:32s} {v:9.3f} s")
+            print(f"{k:40s} {v:9.3f} s")
         for k, v in result["summary"].items():
-            print(f"{k:32s} {v}")
+            print(f"{k:40s} {v}")
     return 0
 
 
@@ -296,6 +334,7 @@ def build_parser():
                                      "range marked) and print P_min and P_max.")
     te.add_argument("--model", choices=("dm72", "ki02"), default="dm72",
                     help="dm72: Dalgarno & McCray with ionization balance (default); ki02: Koyama & Inutsuka 2002")
+    te.add_argument("--config", help="take the model and its parameters from this run config's Cooling section")
     te.add_argument("--out", help="PNG path (default equilibrium_MODEL.png)")
     te.add_argument("--json", action="store_true", help="print n_H, T_eq, P_eq_over_k, P_min_over_k, P_max_over_k, "
                                                          "unstable_n_H as one JSON object")
@@ -306,7 +345,10 @@ def build_parser():
                                     "mass fractions below 300 K and above 5000 K, and the density contrasts.")
     ph.add_argument("snapshots", nargs="+", metavar="SNAPSHOT")
     ph.add_argument("--out", help="PNG with one panel per snapshot")
-    ph.add_argument("--model", choices=("dm72", "ki02"), default="dm72", help="equilibrium curve drawn")
+    ph.add_argument("--model", choices=("dm72", "ki02"), default=None,
+                    help="equilibrium curve drawn, with default parameters")
+    ph.add_argument("--config", help="run config whose Cooling section gives the curve, mu and X_H (default: the "
+                                     "used_parameters.yml next to the first snapshot, if any)")
     ph.add_argument("--json", action="store_true")
     ph.set_defaults(func=_cmd_phase)
 
@@ -329,8 +371,21 @@ def build_parser():
     bs.add_argument("--dim", type=int, choices=(1, 2, 3), default=3)
     bs.add_argument("--steps", type=int, default=3, help="timed steps per scheme (default 3)")
     bs.add_argument("--seed", type=int, default=0)
+    bs.add_argument("--memory", action="store_true",
+                    help="also measure the peak memory of one DTFE step in a fresh process")
     bs.add_argument("--json", action="store_true")
     bs.set_defaults(func=_cmd_bench)
+    bc = bsub.add_parser("scaling", help="time per particle against N in 2D and 3D, with a plot",
+                         description="Density pipeline (Bowyer-Watson and Qhull), plain-scipy baseline and one "
+                                     "hydro step of each scheme at every N and D; prints microseconds per "
+                                     "particle and plots them against N.")
+    bc.add_argument("--n", type=int, nargs="+", default=[16000, 64000, 256000])
+    bc.add_argument("--dim", type=int, nargs="+", choices=(2, 3), default=[2, 3])
+    bc.add_argument("--steps", type=int, default=1, help="timed steps per scheme (default 1)")
+    bc.add_argument("--seed", type=int, default=0)
+    bc.add_argument("--out", default="runs/bench/scaling.png", help="plot path (default runs/bench/scaling.png)")
+    bc.add_argument("--json", action="store_true")
+    bc.set_defaults(func=_cmd_bench)
     return p
 
 

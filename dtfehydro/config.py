@@ -12,6 +12,7 @@ from typing import Any
 import yaml
 
 from .snapshot import KM_S_CM_S, KPC_CM, MASS_1E10_MSUN_G
+from .tessellation import BACKENDS
 
 _REQUIRED = object()
 
@@ -69,6 +70,8 @@ SCHEMA = {
     "Hydro": {
         "scheme": Key(str, "dtfe", choices=SCHEMES),
         "adiabatic_index": Key(float, 5.0 / 3.0, _gamma),
+        "tessellation": Key(str, "auto", choices=BACKENDS,
+                            doc="DTFE: Delaunay backend (auto: bowyer-watson for periodic boxes, qhull for open)"),
         "viscosity_C1": Key(float, 0.25, _non_negative, doc="linear (Landshoff) viscosity coefficient"),
         "viscosity_C2": Key(float, 1.0, _non_negative, doc="quadratic (von Neumann-Richtmyer) coefficient"),
         "viscosity_alpha": Key(float, 1.0, _non_negative, doc="SPH: linear Monaghan viscosity coefficient alpha"),

@@ -17,7 +17,7 @@ from .validation import check_field, check_particles
 def contiguous_volumes(tess, positions, volumes=None):
     """W_i = sum of the volumes of the simplices that have particle i as a vertex (paper Eq. 3)."""
     vol = simplex_volumes(tess.vertex_coordinates(positions)) if volumes is None else volumes
-    return np.bincount(tess.simplices.ravel(), weights=np.repeat(vol, tess.dim + 1), minlength=tess.n)
+    return tess.star_sum(vol)
 
 
 def dtfe_density(positions, masses, box=None, *, tess=None):
@@ -56,13 +56,14 @@ def dtfe_interpolate(positions, values, points, box=None, *, tess=None):
         tess = delaunay(x, b, check=False)
     p = _wrap(points, b, tess.dim)
     # start each walk at a simplex incident on the nearest tessellation vertex
+    mesh, neighbours = tess.location_mesh()
     first = np.zeros(len(tess.ext_points), dtype=np.int64)
-    first[tess.ext_simplices.ravel()] = np.repeat(np.arange(len(tess.ext_simplices)), tess.dim + 1)
+    first[mesh.ravel()] = np.repeat(np.arange(len(mesh)), tess.dim + 1)
     _, near = cKDTree(tess.ext_points).query(p, workers=-1)
     start = first[near]
-    simplex, bary = locate_points(p, tess.ext_points, tess.ext_simplices, tess.ext_neighbors, start, 1e-12)
+    simplex, bary = locate_points(p, tess.ext_points, mesh, neighbours, start, 1e-12)
     vv = v.reshape(len(v), -1)
-    node = tess.ext_orig[tess.ext_simplices[np.maximum(simplex, 0)]]  # (P, D+1)
+    node = tess.ext_orig[mesh[np.maximum(simplex, 0)]]  # (P, D+1)
     out = np.einsum("pk,pkc->pc", bary, vv[node])
     out[simplex < 0] = np.nan
     return out.reshape((len(p),) + v.shape[1:])

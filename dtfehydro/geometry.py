@@ -199,3 +199,109 @@ def locate_points(points, vpos, simplices, neighbors, start, tol):
             for v in range(k):
                 bary[i, v] = lam[v]
     return found, bary
+
+
+# ------------------------------------------------------------------------------ sums over vertex stars
+
+@njit(cache=True)
+def vertex_stars(simplices, n):
+    """CSR lists of the (simplex, slot) entries of every vertex: entries of vertex i are
+    idx[ptr[i]:ptr[i+1]], flat indices m*(D+1) + slot in increasing order (a counting sort)."""
+    flat = simplices.ravel()
+    ptr = np.zeros(n + 1, dtype=np.int64)
+    for f in range(flat.shape[0]):
+        ptr[flat[f] + 1] += 1
+    for i in range(n):
+        ptr[i + 1] += ptr[i]
+    fill = ptr[:-1].copy()
+    idx = np.empty(flat.shape[0], dtype=np.int64)
+    for f in range(flat.shape[0]):
+        i = flat[f]
+        idx[fill[i]] = f
+        fill[i] += 1
+    return ptr, idx
+
+
+@njit(cache=True, parallel=True)
+def star_sum(ptr, idx, k, w):
+    """out_i = sum over the simplices m around vertex i of w[m] (per-simplex scalars), summed in
+    increasing simplex order (bitwise equal to np.bincount of the repeated weights)."""
+    n = ptr.shape[0] - 1
+    out = np.zeros(n)
+    for i in prange(n):
+        s = 0.0
+        for a in range(ptr[i], ptr[i + 1]):
+            s += w[idx[a] // k]
+        out[i] = s
+    return out
+
+
+@njit(cache=True, parallel=True)
+def star_sum_vectors(ptr, idx, coef, vec):
+    """out_i = sum over the entries (m, slot) of vertex i of coef[m] * vec[m, slot] (vec (M, D+1, D))."""
+    n = ptr.shape[0] - 1
+    k = vec.shape[1]
+    d = vec.shape[2]
+    out = np.zeros((n, d))
+    for i in prange(n):
+        for a in range(ptr[i], ptr[i + 1]):
+            m = idx[a] // k
+            slot = idx[a] - m * k
+            for c in range(d):
+                out[i, c] += coef[m] * vec[m, slot, c]
+    return out
+
+
+# ------------------------------------------------------------------------------------ vertex gathers
+
+@njit(cache=True, parallel=True)
+def _gather_points(points, simplices, images, box):
+    m, k = simplices.shape
+    d = points.shape[1]
+    periodic = box.shape[0] > 0
+    vx = np.empty((m, k, d))
+    for s in prange(m):
+        for a in range(k):
+            for c in range(d):
+                vx[s, a, c] = points[simplices[s, a], c] + (images[s, a, c] * box[c] if periodic else 0.0)
+    return vx
+
+
+_NO_IMAGES = np.zeros((0, 0, 0), dtype=np.int8)
+_NO_BOX = np.zeros(0)
+
+
+def simplex_points(points, simplices, images=None, box=None):
+    """Vertex coordinates (M, D+1, D) = points[simplices] (+ images * box: unwrapped periodic images)."""
+    points = np.ascontiguousarray(points, dtype=np.float64)
+    if box is None:
+        return _gather_points(points, simplices, _NO_IMAGES, _NO_BOX)
+    return _gather_points(points, simplices, images, np.asarray(box, dtype=np.float64))
+
+
+@njit(cache=True, parallel=True)
+def volume_rates(gradients, simplices, v):
+    """dV_m/dt = sum over the vertices k of simplex m of dV_m/dx_k . v_k (gradients (M, D+1, D))."""
+    m, k, d = gradients.shape
+    out = np.empty(m)
+    for s in prange(m):
+        acc = 0.0
+        for a in range(k):
+            i = simplices[s, a]
+            for c in range(d):
+                acc += gradients[s, a, c] * v[i, c]
+        out[s] = acc
+    return out
+
+
+@njit(cache=True, parallel=True)
+def simplex_sums(values, simplices):
+    """Sum over the D+1 vertices of every simplex of per-particle values (N,)."""
+    m, k = simplices.shape
+    out = np.empty(m)
+    for s in prange(m):
+        acc = 0.0
+        for a in range(k):
+            acc += values[simplices[s, a]]
+        out[s] = acc
+    return out

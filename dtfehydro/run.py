@@ -33,7 +33,8 @@ log = logging.getLogger("dtfehydro")
 def make_scheme(hydro):
     """The hydro scheme of a resolved Hydro section; both share the interface the integrator drives."""
     if hydro["scheme"] == "dtfe":
-        return DTFEScheme(hydro["adiabatic_index"], hydro["viscosity_C1"], hydro["viscosity_C2"])
+        return DTFEScheme(hydro["adiabatic_index"], hydro["viscosity_C1"], hydro["viscosity_C2"],
+                          hydro["tessellation"])
     if hydro["scheme"] == "sph":
         return SPHScheme(hydro["adiabatic_index"], hydro["viscosity_alpha"], hydro["viscosity_beta"],
                          hydro["balsara_switch"], hydro["n_neighbours"])
@@ -48,13 +49,22 @@ def read_statistics(path):
     return {name: data[:, k] for k, name in enumerate(names)}
 
 
+def cooling_model(cooling):
+    """The thermo model of a resolved Cooling section (None for model: none)."""
+    if cooling["model"] == "none":
+        return None
+    if cooling["model"] == "ki02":
+        return thermo.KI02()
+    return thermo.DM72(G0=cooling["G0"], zeta=cooling["cosmic_ray_ionization_rate"],
+                       electron_fraction=cooling["electron_fraction"])
+
+
 def make_thermal(cfg, units):
     """The radiative source term of the Cooling section: (u, rho, dt) -> (u_new, radiated, injected)."""
     c = cfg["Cooling"]
-    if c["model"] == "none":
+    model = cooling_model(c)
+    if model is None:
         return None
-    model = (thermo.DM72(G0=c["G0"], zeta=c["cosmic_ray_ionization_rate"], electron_fraction=c["electron_fraction"])
-             if c["model"] == "dm72" else thermo.KI02())
     gas = {"mu": c["mean_molecular_weight"], "gamma": cfg["Hydro"]["adiabatic_index"], "X_H": c["hydrogen_mass_fraction"]}
 
     def thermal(u, rho, dt):

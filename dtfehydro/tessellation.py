@@ -2,8 +2,15 @@
 
 ``delaunay(positions, box)`` returns a :class:`Tessellation`; the physics only uses its fields
 ``simplices`` (real particle indices, every periodic simplex exactly once), ``images`` (the periodic
-image of each vertex) and, for point location, the extended triangulation. A faster backend only has to
-produce the same object.
+image of each vertex) and, for point location, the extended triangulation. A backend only has to return
+simplices and neighbours of a point set (``_triangulate``):
+
+* ``"qhull"``: scipy's Qhull wrapper;
+* ``"bowyer-watson"``: the numba incremental construction of :mod:`dtfehydro.bowyer_watson` with exact
+  predicates, 2-5x faster than Qhull, but without the convex-hull simplices, so periodic boxes only;
+* ``"auto"`` (default): Bowyer-Watson for periodic boxes, Qhull for open sets.
+
+Both give identical results (tested).
 
 Periodic boxes are tessellated with ghost images inside a margin around the box. The margin is
 *verified*: every kept simplex must have its circumsphere inside the ghost region (then its emptiness
@@ -17,18 +24,23 @@ periodic image of a particle), so all images are split the same way and the resu
 (weak) Delaunay tessellation of the exact positions, whose volumes are evaluated exactly. Sets that
 span no D-dimensional volume, and particles Qhull drops as coplanar, raise ``ValueError``.
 """
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
+from numba import get_num_threads, njit, prange
 from scipy.spatial import Delaunay, QhullError
 
-from .geometry import circumspheres, simplex_volumes
+from .bowyer_watson import morton_order, triangulate
+from .geometry import circumspheres, simplex_points, simplex_volumes, star_sum, vertex_stars
 from .validation import check_duplicates, check_positions
 
 PERTURBATION = 1e-8
 # initial ghost margin in mean spacings: just above the largest Delaunay circumradius of Poisson sets
 # of ~1e5 points (1.6 in 3D, 2.2 in 2D); clustered sets grow it to the measured need.
 _MARGIN = {2: 2.5, 3: 1.9}
+BACKENDS = ("auto", "qhull", "bowyer-watson")
+_SLAB_MIN_POINTS = 20000  # smallest slab worth a thread of its own
 _SEED = 20030306  # fixed: the connectivity perturbation is part of the algorithm, not of the data
 
 
@@ -38,8 +50,8 @@ class Tessellation:
 
     simplices : (M, D+1) int64, real particle indices; every simplex of the (periodic) tessellation once.
     images    : (M, D+1, D) int8, periodic image of each vertex: x = positions[s] + images * box.
-    ext_points, ext_simplices, ext_neighbors, ext_orig : the triangulation Qhull built (with ghosts for
-        periodic boxes) used for point location; ext_orig maps its vertices to real particles.
+    ext_points, ext_orig : the points triangulated (with ghosts for periodic boxes) and the real particle
+        of each; ``location_mesh()`` gives one triangulation of them for point location.
     margin    : ghost margin used (0 for an open set).
     margin_needed : largest circumradius of a kept simplex, the smallest margin that verifies (0 if open).
     """
@@ -50,18 +62,35 @@ class Tessellation:
     simplices: np.ndarray
     images: np.ndarray
     ext_points: np.ndarray
-    ext_simplices: np.ndarray
-    ext_neighbors: np.ndarray
+    ext_simplices: np.ndarray | None
+    ext_neighbors: np.ndarray | None
     ext_orig: np.ndarray
     margin: float
     margin_needed: float = 0.0
+    ext_perturbed: np.ndarray | None = None  # connectivity coordinates, to build the mesh on demand
+    _stars: tuple | None = None
+
+    def stars(self):
+        """(ptr, idx): the simplex entries around every particle (geometry.vertex_stars), built once."""
+        if self._stars is None:
+            self._stars = vertex_stars(self.simplices, self.n)
+        return self._stars
+
+    def star_sum(self, w):
+        """sum over the simplices around each particle of the per-simplex values w (M,)."""
+        ptr, idx = self.stars()
+        return star_sum(ptr, idx, self.dim + 1, np.ascontiguousarray(w, dtype=np.float64))
+
+    def location_mesh(self):
+        """(simplices, neighbours) of one triangulation of ext_points for point location; built on first
+        use when the tessellation was assembled from slabs triangulated in parallel."""
+        if self.ext_simplices is None:
+            self.ext_simplices, self.ext_neighbors = _triangulate(self.ext_perturbed, "bowyer-watson")
+        return self.ext_simplices, self.ext_neighbors
 
     def vertex_coordinates(self, positions):
         """Unwrapped vertex coordinates (M, D+1, D) of the simplices for the given positions."""
-        vx = positions[self.simplices]
-        if self.box is not None:
-            vx = vx + self.images * self.box
-        return vx
+        return simplex_points(positions, self.simplices, self.images, self.box)
 
 
 def _ghosts(x, box, margin):
@@ -85,7 +114,10 @@ def _perturbation(n, d, spacing):
     return np.random.default_rng(_SEED).uniform(-1.0, 1.0, size=(n, d)) * (PERTURBATION * spacing)
 
 
-def _qhull(points):
+def _triangulate(points, backend):
+    """(simplices, neighbours) of a point set, int64; the point set must be Morton-ordered."""
+    if backend == "bowyer-watson":
+        return triangulate(points, order=np.arange(len(points)))
     try:
         tri = Delaunay(points, qhull_options="Qbb Qc Qz Q12")
     except QhullError as exc:
@@ -94,7 +126,7 @@ def _qhull(points):
             "cannot tessellate: the particles span no full-dimensional volume "
             f"(collinear or coplanar set?); Qhull says: {first}"
         ) from None
-    return tri
+    return tri.simplices.astype(np.int64), tri.neighbors.astype(np.int64)
 
 
 def _line(x, box):
@@ -123,21 +155,31 @@ def _line(x, box):
     return Tessellation(1, n, box, simp.astype(np.int64), images, ext_pts, ext_simp, nb, ext_orig.astype(np.int64), 0.0)
 
 
-def _morton_order(points):
-    """Order points along a Z-order curve (Qhull builds spatially sorted input ~15% faster)."""
-    lo = points.min(axis=0)
-    span = max(float(np.ptp(points, axis=0).max()), 1e-300)
-    bits = 21 if points.shape[1] == 3 else 31
-    q = ((points - lo) / span * (2**bits - 1)).astype(np.uint64)
-    key = np.zeros(len(points), dtype=np.uint64)
-    for b in range(bits - 1, -1, -1):
-        for k in range(points.shape[1]):
-            key = (key << np.uint64(1)) | ((q[:, k] >> np.uint64(b)) & np.uint64(1))
-    return np.argsort(key, kind="stable")
+def _slabs(moved, backend, width, margin):
+    """Triangulations of the ghost-extended point set, with the circumcentre range [lo, hi) in x each
+    one is responsible for: [(simplices, neighbours, lo, hi)].
+
+    With the Bowyer-Watson backend and several numba threads, large sets are cut into slabs along x,
+    each holding the points within the margin of its range, triangulated on parallel threads. A simplex
+    kept by a slab (circumcentre in its range, radius <= margin) has its circumsphere inside the slab's
+    points, so it is the same Delaunay simplex as in one global triangulation.
+    """
+    k = min(get_num_threads(), len(moved) // _SLAB_MIN_POINTS, int(width // (2.0 * margin)))
+    if backend != "bowyer-watson" or k < 2:
+        ext, nbrs = _triangulate(moved, backend)
+        return [(ext, nbrs, -np.inf, np.inf)]
+    cuts = width * np.arange(k + 1) / k
+    idx = [np.flatnonzero((moved[:, 0] >= cuts[j] - margin) & (moved[:, 0] < cuts[j + 1] + margin))
+           for j in range(k)]
+    with ThreadPoolExecutor(k) as pool:
+        parts = list(pool.map(lambda i: triangulate(moved[i], order=np.arange(len(i)))[0], idx))
+    lo, hi = cuts.copy(), cuts[1:].copy()
+    lo[0], hi[-1] = -np.inf, np.inf
+    return [(i[s], None, lo[j], hi[j]) for j, (i, s) in enumerate(zip(idx, parts))]
 
 
-def _tiles(vx, vol_box):
-    return abs(simplex_volumes(vx).sum() - vol_box) <= 1e-9 * vol_box
+def _tiles(points, simplices, vol_box):
+    return abs(simplex_volumes(simplex_points(points, simplices)).sum() - vol_box) <= 1e-9 * vol_box
 
 
 def _vertex_keys(orig_v, img_v, d):
@@ -154,12 +196,47 @@ def _lowest_vertex_real(orig_v, img_v, d):
     return code[np.arange(len(key)), np.argmin(key, axis=1)] == real
 
 
+@njit(cache=True, parallel=True)
+def _sort_rows(key):
+    """Sort each row of key in place (insertion sort of D+1 entries); return the permutation."""
+    m, k = key.shape
+    within = np.empty((m, k), dtype=np.int64)
+    for s in prange(m):
+        for a in range(k):
+            within[s, a] = a
+        for a in range(1, k):
+            kv, wv = key[s, a], within[s, a]
+            b = a - 1
+            while b >= 0 and key[s, b] > kv:
+                key[s, b + 1] = key[s, b]
+                within[s, b + 1] = within[s, b]
+                b -= 1
+            key[s, b + 1] = kv
+            within[s, b + 1] = wv
+    return within
+
+
+@njit(cache=True, parallel=True)
+def _gather(orig_v, img_v, rows, within):
+    m, k = within.shape
+    d = img_v.shape[2]
+    simp = np.empty((m, k), dtype=np.int64)
+    images = np.empty((m, k, d), dtype=np.int8)
+    for s in prange(m):
+        r = rows[s]
+        for a in range(k):
+            w = within[r, a]
+            simp[s, a] = orig_v[r, w]
+            for c in range(d):
+                images[s, a, c] = img_v[r, w, c]
+    return simp, images
+
+
 def _canonical_order(orig_v, img_v, d):
     """Sort vertices within each simplex and the simplices themselves by (particle, image) keys, so the
-    result depends only on the tessellation, not on Qhull's output order, the ghosts or the margin."""
+    result depends only on the tessellation, not on the backend's output order, the ghosts or the margin."""
     key, _, _ = _vertex_keys(orig_v, img_v, d)
-    within = np.argsort(key, axis=1)
-    key = np.take_along_axis(key, within, axis=1)
+    within = _sort_rows(key)
     if key.max() < 2**31:  # pack pairs of keys into one int64 each: a 2-key lexsort instead of D+1 keys
         packed = [key[:, k] << 32 | key[:, k + 1] for k in range(0, key.shape[1] - 1, 2)]
         if key.shape[1] % 2:
@@ -167,18 +244,18 @@ def _canonical_order(orig_v, img_v, d):
         rows = np.lexsort(packed[::-1])
     else:
         rows = np.lexsort(key.T[::-1])
-    within = within[rows]
-    simp = np.take_along_axis(orig_v[rows], within, axis=1)
-    images = np.take_along_axis(img_v[rows], within[:, :, None], axis=1)
-    return simp, images
+    return _gather(np.ascontiguousarray(orig_v), np.ascontiguousarray(img_v), rows, within)
 
 
-def delaunay(positions, box=None, *, margin=None, check=True):
+def delaunay(positions, box=None, *, margin=None, check=True, backend="auto"):
     """Delaunay tessellation of particles (N, D) in an open set (box=None) or a periodic box [0, box).
 
     ``margin`` (periodic only) is the initial ghost margin (default ``_MARGIN`` mean spacings); it grows
-    to 1.1 times the largest circumradius found until the tessellation is verified.
+    to 1.1 times the largest circumradius found until the tessellation is verified. ``backend`` is one
+    of :data:`BACKENDS`.
     """
+    if backend not in BACKENDS:
+        raise ValueError(f"unknown tessellation backend {backend!r}; choose one of {', '.join(BACKENDS)}")
     x, b = check_positions(positions, box)
     if check:
         check_duplicates(x)
@@ -193,11 +270,12 @@ def delaunay(positions, box=None, *, margin=None, check=True):
         if sv[-1] <= 1e-10 * sv[0]:
             raise ValueError(f"cannot tessellate: the {n} particles are collinear or coplanar (they span no "
                              f"{d}D volume)")
+        if backend == "bowyer-watson":
+            raise ValueError("the bowyer-watson backend needs a periodic box (it builds no convex hull)")
         spacing = span / n ** (1.0 / d)
-        tri = _qhull(x + _perturbation(n, d, spacing))
-        simp = tri.simplices.astype(np.int64)
+        simp, nbrs = _triangulate(x + _perturbation(n, d, spacing), "qhull")
         tess = Tessellation(d, n, None, simp, np.zeros(simp.shape + (d,), dtype=np.int8), x, simp,
-                            tri.neighbors.astype(np.int64), np.arange(n), 0.0)
+                            nbrs, np.arange(n), 0.0)
         _check_vertices(tess, n, simplex_volumes(x[simp]))
         return tess
 
@@ -206,30 +284,40 @@ def delaunay(positions, box=None, *, margin=None, check=True):
     m = np.full(d, _MARGIN[d] * spacing if margin is None else float(margin))
     m = np.minimum(m, b)
     noise = _perturbation(n, d, spacing)
+    backend = "bowyer-watson" if backend == "auto" else backend
     for _ in range(20):
         pts, orig, img = _ghosts(x, b, m)
-        order = _morton_order(pts)
+        order = morton_order(pts)
         pts, orig, img = pts[order], orig[order], img[order]
         moved = pts + noise[orig]
-        tri = _qhull(moved)
-        ext = tri.simplices.astype(np.int64)
-        # Qhull tested the emptiness of the perturbed points' circumspheres. Keep the one translate of
-        # each periodic simplex whose circumcentre lies in the box; it is a true Delaunay simplex if its
-        # sphere lies inside the ghost region, i.e. if its radius is at most the margin.
-        cen, rad = circumspheres(moved[ext])
-        keep = np.all((cen >= 0.0) & (cen < b), axis=1)
-        need = np.full(d, rad[keep].max())
-        tiles = _tiles(pts[ext[keep]], vol_box)
+        # The backend tested the emptiness of the perturbed points' circumspheres. Keep the one translate
+        # of each periodic simplex whose circumcentre lies in the box; it is a true Delaunay simplex if
+        # its sphere lies inside the ghost region, i.e. if its radius is at most the margin.
+        slabs = _slabs(moved, backend, b[0], m[0])
+        kept, need = [], 0.0
+        for ext, _, lo, hi in slabs:
+            cen, rad = circumspheres(simplex_points(moved, ext))
+            keep = np.all((cen >= 0.0) & (cen < b), axis=1) & (cen[:, 0] >= lo) & (cen[:, 0] < hi)
+            kept.append(ext[keep])
+            need = max(need, float(rad[keep].max(initial=0.0)))
+        ext_keep = np.concatenate(kept)
+        need = np.full(d, need)
+        tiles = _tiles(pts, ext_keep, vol_box)
+        ext, nbrs = slabs[0][:2] if len(slabs) == 1 else (None, None)
         if not tiles and np.all(need <= m):
             # a circumcentre on the box boundary (co-spherical sets) can be counted twice or never:
             # select instead the translate whose lowest (particle, image) vertex is a real particle
+            if ext is None:
+                ext, nbrs = _triangulate(moved, backend)
+            cen, rad = circumspheres(simplex_points(moved, ext))
             keep = _lowest_vertex_real(orig[ext], img[ext], d)
             need = np.max(np.maximum(rad[keep, None] - cen[keep], cen[keep] + rad[keep, None] - b), axis=0)
-            tiles = _tiles(pts[ext[keep]], vol_box)
+            ext_keep = ext[keep]
+            tiles = _tiles(pts, ext_keep, vol_box)
         if np.all(need <= m) and tiles:
-            simp, images = _canonical_order(orig[ext[keep]], img[ext[keep]], d)
-            tess = Tessellation(d, n, b, simp, images, pts, ext, tri.neighbors.astype(np.int64),
-                                orig.astype(np.int64), float(m.max()), float(need.max()))
+            simp, images = _canonical_order(orig[ext_keep], img[ext_keep], d)
+            tess = Tessellation(d, n, b, simp, images, pts, ext, nbrs, orig.astype(np.int64),
+                                float(m.max()), float(need.max()), moved)
             _check_vertices(tess, n, simplex_volumes(tess.vertex_coordinates(x)))
             return tess
         if np.all(m >= b):
@@ -243,7 +331,7 @@ def delaunay(positions, box=None, *, margin=None, check=True):
 
 def _check_vertices(tess, n, volumes):
     """Every particle must be a vertex with a star of positive volume."""
-    W = np.bincount(tess.simplices.ravel(), weights=np.repeat(volumes, tess.dim + 1), minlength=n)
+    W = tess.star_sum(volumes)
     flat = W <= 1e-12 * W.mean()
     if flat.any():
         idx = np.flatnonzero(flat)

@@ -162,3 +162,44 @@ def test_bad_masses_and_degenerate_open_sets():
     plane = np.concatenate([rng.random((30, 2)), np.zeros((30, 1))], axis=1)
     with pytest.raises(ValueError, match="collinear or coplanar"):
         dtfe_density(plane, 1.0)
+
+
+@pytest.mark.parametrize("d", [2, 3])
+def test_backends_give_identical_tessellations(d):
+    """Bowyer-Watson and Qhull: the same simplices and images, bitwise, on random, clustered, glass sets
+    in a non-cubic box."""
+    box = np.array([1.0, 0.7, 1.3][:d])
+    for name, x in _sets(d).items():
+        bw = delaunay(x * box, box, backend="bowyer-watson")
+        qh = delaunay(x * box, box, backend="qhull")
+        assert np.array_equal(bw.simplices, qh.simplices), name
+        assert np.array_equal(bw.images, qh.images), name
+
+
+def test_unknown_backend_and_open_bowyer_watson_are_rejected():
+    x = np.random.default_rng(0).random((50, 3))
+    with pytest.raises(ValueError, match="unknown tessellation backend"):
+        delaunay(x, np.ones(3), backend="cgal")
+    with pytest.raises(ValueError, match="periodic box"):
+        delaunay(x, None, backend="bowyer-watson")
+
+
+@pytest.mark.parametrize("d", [2, 3])
+def test_parallel_slabs_give_the_same_tessellation(d, monkeypatch):
+    """Slabs triangulated on separate threads assemble into exactly the one-piece tessellation, and the
+    point-location mesh built on demand interpolates like Qhull's."""
+    from dtfehydro import tessellation
+
+    monkeypatch.setattr(tessellation, "_SLAB_MIN_POINTS", 100)
+    monkeypatch.setattr(tessellation, "get_num_threads", lambda: 3)
+    box = np.array([1.0, 0.7, 1.3][:d])
+    for name, x in _sets(d).items():
+        split = delaunay(x * box, box, backend="bowyer-watson")
+        assert split.ext_simplices is None, name  # it was assembled from slabs
+        qh = delaunay(x * box, box, backend="qhull")
+        assert np.array_equal(split.simplices, qh.simplices), name
+        assert np.array_equal(split.images, qh.images), name
+    q = np.random.default_rng(5).random((200, d)) * box
+    f = np.random.default_rng(6).random(len(x))
+    assert np.allclose(dtfe_interpolate(x * box, f, q, box, tess=split), dtfe_interpolate(x * box, f, q, box, tess=qh),
+                       rtol=1e-12, atol=1e-12)

@@ -9,6 +9,7 @@ import yaml
 from dtfehydro.config import ConfigError, load_config
 from dtfehydro.phase import phase_summary
 from dtfehydro.run import Simulation, initial_snapshot, read_statistics
+from dtfehydro.thermo import DM72, electron_fraction, equilibrium_curve, equilibrium_temperature
 from dtfehydro.units import temperature_from_internal_energy
 
 SMALL = ["InitialConditions:parameters:glass_n:125", "InitialConditions:parameters:glass_tiles:2",
@@ -21,7 +22,7 @@ def test_paper_setup_in_code_units():
     cfg = load_config("configs/ism_two_phase.yaml", ["InitialConditions:parameters:glass_n:1000",
                                                      "InitialConditions:parameters:glass_tiles:4",
                                                      "InitialConditions:parameters:glass_file:"])
-    assert abs(cfg["TimeIntegration"]["time_end"] * 977.7922216807891 / 15.0 - 1) < 1e-9  # kpc/(km/s) = 977.79 Myr
+    assert abs(cfg["TimeIntegration"]["time_end"] * 977.7922216807891 / 50.0 - 1) < 1e-9  # kpc/(km/s) = 977.79 Myr
     snap = initial_snapshot(cfg)
     assert len(snap) == 64000 and np.allclose(snap.box, 0.6)
     assert abs(snap.masses[0] * 1e10 / 35.05 - 1) < 1e-3
@@ -59,21 +60,26 @@ def test_cooling_run_energy_budget(tmp_path, scheme):
     mom = np.stack([st["momentum_x"], st["momentum_y"], st["momentum_z"]])
     assert np.abs(mom).max() < 1e-12 * st["mass"][0] * np.sqrt(2 * st["internal_energy"][0] / st["mass"][0])
     s = phase_summary(snaps[-1])
-    assert 1300 < s["T_min"] and s["T_max"] < 7000  # cooled from 1e4 K towards T_eq(0.3) = 1378 K
+    t_eq = equilibrium_temperature(0.3, DM72(zeta=cfg["Cooling"]["cosmic_ray_ionization_rate"]))
+    assert t_eq < s["T_min"] and s["T_max"] < 8000  # cooled from 1e4 K towards T_eq(0.3) = 3012 K
 
 
 def test_ism_config_is_valid():
+    """The case study's model (zeta = 1.5e-16 s^-1) keeps n_H = 0.3 thermally unstable, with a warmer
+    equilibrium and a faster-growing instability than Fi's 1.8e-17 s^-1."""
     raw = yaml.safe_load(open("configs/ism_two_phase.yaml"))
     assert raw["Hydro"]["scheme"] == "sph" and raw["Cooling"]["model"] == "dm72"
     cfg = load_config("configs/ism_two_phase.yaml")
     assert cfg["Cooling"]["G0"] == 1.7 and cfg["Cooling"]["minimal_temperature"] == 10.0
+    model = DM72(zeta=cfg["Cooling"]["cosmic_ray_ionization_rate"])
+    low, high = equilibrium_curve(np.logspace(-2, 4, 241), model).unstable_n_H
+    assert low < 0.3 < high
+    assert 2500 < equilibrium_temperature(0.3, model) < 3500
 
 
 def test_prescribed_electron_fraction_variant():
     """Cooling:electron_fraction prescribes x_e (constant-x_e DM72 curves): x_e = 0.05 keeps n_H = 0.3
     thermally unstable with a cooler equilibrium than the ionization-balance model."""
-    from dtfehydro.thermo import DM72, electron_fraction, equilibrium_curve, equilibrium_temperature
-
     model = DM72(electron_fraction=0.05)
     assert np.allclose(electron_fraction(np.array([0.3, 10.0]), np.array([8000.0, 100.0]), model), 0.05)
     low, high = equilibrium_curve(np.logspace(-2, 4, 121), model).unstable_n_H
@@ -81,3 +87,17 @@ def test_prescribed_electron_fraction_variant():
     assert equilibrium_temperature(0.3, model) < 0.5 * equilibrium_temperature(0.3, DM72())
     cfg = load_config("configs/ism_two_phase.yaml", ["Cooling:electron_fraction:0.05"])
     assert cfg["Cooling"]["electron_fraction"] == 0.05
+
+
+def test_phase_and_equilibrium_use_the_run_cooling_model(tmp_path):
+    """`dtfehydro phase` draws the equilibrium curve of the run's own Cooling section (found as the
+    used_parameters.yml beside the snapshots), not the default parameters."""
+    from dtfehydro.cli import _cooling_of, _run_config_near
+
+    model, mu, x_h, _ = _cooling_of("configs/ism_two_phase.yaml", "dm72")
+    assert model.zeta == 1.5e-16 and mu == pytest.approx(1.4 / 1.1) and x_h == pytest.approx(1 / 1.4)
+    default, _, _, _ = _cooling_of(None, "dm72")
+    assert default.zeta == 1.8e-17
+    (tmp_path / "used_parameters.yml").write_text(open("configs/ism_two_phase.yaml").read())
+    assert _run_config_near(str(tmp_path / "snapshot_0000.hdf5")) == str(tmp_path / "used_parameters.yml")
+    assert _run_config_near("/nonexistent/snapshot_0000.hdf5") is None

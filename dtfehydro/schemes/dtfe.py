@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..dtfe import contiguous_volumes
-from ..geometry import volume_gradients
+from ..geometry import simplex_sums, star_sum_vectors, volume_gradients, volume_rates
 from ..sph import DEFAULT_NEIGHBOURS
 from ..tessellation import delaunay
 from . import IdealGas
@@ -53,16 +53,6 @@ class DTFEGeometry:
         return (self.W / (d + 1)) ** (1.0 / d)
 
 
-def _scatter(simplices, weights, n):
-    """sum over simplices m∋i of weights[m, k] for vertex k = i; weights (M, D+1) or (M, D+1, D)."""
-    flat = simplices.ravel()
-    if weights.ndim == 2:
-        return np.bincount(flat, weights=weights.ravel(), minlength=n)
-    d = weights.shape[2]
-    w = weights.reshape(-1, d)
-    return np.stack([np.bincount(flat, weights=w[:, k], minlength=n) for k in range(d)], axis=1)
-
-
 class DTFEScheme(IdealGas):
     """DTFE hydro scheme: geometry, forces and the compatible energy equation."""
 
@@ -72,10 +62,11 @@ class DTFEScheme(IdealGas):
     #: rate, and an unbounded q would need an unbounded time-step restriction
     max_compression = 2.0
 
-    def __init__(self, gamma, viscosity_C1=0.25, viscosity_C2=1.0):
+    def __init__(self, gamma, viscosity_C1=0.25, viscosity_C2=1.0, tessellation="auto"):
         super().__init__(gamma)
         self.C1 = float(viscosity_C1)
         self.C2 = float(viscosity_C2)
+        self.backend = tessellation  # one of tessellation.BACKENDS
         self._margin_spacings = None  # ghost margin the last tessellation needed, in mean spacings
 
     def geometry(self, x, m, box):
@@ -86,7 +77,7 @@ class DTFEScheme(IdealGas):
         """
         spacing = None if box is None else (float(np.prod(box)) / len(x)) ** (1.0 / x.shape[1])
         guess = None if self._margin_spacings is None else self._margin_spacings * spacing
-        tess = delaunay(x, box, check=False, margin=guess)
+        tess = delaunay(x, box, check=False, margin=guess, backend=self.backend)
         if box is not None:  # next step's first guess: 15% above what this one needed
             self._margin_spacings = 1.15 * tess.margin_needed / spacing
         vol, grad = volume_gradients(tess.vertex_coordinates(x))
@@ -95,12 +86,11 @@ class DTFEScheme(IdealGas):
 
     def volume_rates(self, geo, v):
         """dV_m/dt for velocities v (Eq. in physics.md §0)."""
-        return np.einsum("mkd,mkd->m", geo.gradients, v[geo.tess.simplices])
+        return volume_rates(geo.gradients, geo.tess.simplices, np.ascontiguousarray(v, dtype=np.float64))
 
     def vertex_divergence(self, geo, rate):
         """(div v)_i = (dW_i/dt) / W_i, the compression rate of each particle's contiguous Voronoi cell."""
-        simp = geo.tess.simplices
-        return _scatter(simp, np.repeat(rate[:, None], simp.shape[1], axis=1), len(geo.W)) / geo.W
+        return geo.tess.star_sum(rate) / geo.W
 
     def viscous_pressure(self, geo, u, v):
         """q_m >= 0 on compressing simplices (von Neumann-Richtmyer + linear term), zero elsewhere.
@@ -113,9 +103,9 @@ class DTFEScheme(IdealGas):
         simp = geo.tess.simplices
         vol = geo.volumes
         div = np.divide(self.volume_rates(geo, v), vol, out=np.zeros_like(vol), where=vol > 0)
-        c_m = self.sound_speed(geo, u)[simp].mean(axis=1)
+        c_m = simplex_sums(self.sound_speed(geo, u), simp) / (d + 1)
         comp = np.clip(vol ** (1.0 / d) * div, -self.max_compression * c_m, 0.0)
-        rho_m = geo.density[simp].mean(axis=1)
+        rho_m = simplex_sums(geo.density, simp) / (d + 1)
         return rho_m * (self.C2 * comp**2 - self.C1 * c_m * comp)
 
     def forces(self, geo, u, v):
@@ -125,20 +115,18 @@ class DTFEScheme(IdealGas):
         simp = geo.tess.simplices
         P = self.pressure(geo, u)
         q = self.viscous_pressure(geo, u, v)
-        PT = P[simp].sum(axis=1) + (d + 1) * q
-        F = _scatter(simp, (PT / (d + 1))[:, None, None] * geo.gradients, len(u))
+        PT = simplex_sums(P, simp) + (d + 1) * q
+        ptr, idx = geo.tess.stars()
+        F = star_sum_vectors(ptr, idx, PT / (d + 1), geo.gradients)
         return F, (P, q)
 
     def heating(self, geo, work, v):
         """m_i du_i/dt = -1/(D+1) sum_{m∋i} (P_i + q_m) dV_m/dt, evaluated with velocities v."""
         P, q = work
-        d = geo.tess.dim
-        simp = geo.tess.simplices
         rate = self.volume_rates(geo, v)
-        n = len(P)
-        A = _scatter(simp, np.repeat(rate[:, None], d + 1, axis=1), n)
-        Q = _scatter(simp, np.repeat((q * rate)[:, None], d + 1, axis=1), n)
-        return -(P * A + Q) / (d + 1)
+        A = geo.tess.star_sum(rate)
+        Q = geo.tess.star_sum(q * rate)
+        return -(P * A + Q) / (geo.tess.dim + 1)
 
     def support_radius(self, geo, m):
         """Radius H of a sphere holding the default SPH neighbour number at the DTFE density: the

@@ -1,0 +1,388 @@
+"""Incremental Bowyer-Watson Delaunay triangulation in D = 2, 3 (numba), a faster backend than Qhull.
+
+Points are inserted in Morton (Z-curve) order into a triangulation that starts from one large simplex.
+Each point is located by a visibility walk from the last simplex created, the simplices whose
+circumsphere contains it (the cavity) are found by a search over neighbours, and the cavity is
+re-triangulated as the cone from the point to its boundary faces (Bowyer 1981; Watson 1981).
+
+The geometric predicates (orientation, in-sphere) are evaluated in floating point and accepted when
+the determinant exceeds an error bound (a cheap bound from the largest coordinate differences, then
+Shewchuk's (1997) bound from the permanent); otherwise the sign is recomputed exactly from the binary
+values of the coordinates with rational arithmetic, so the combinatorics are exact for any input.
+A point exactly on a circumsphere does not conflict (a valid weak Delaunay triangulation).
+
+``triangulate(points)`` returns ``(simplices, neighbors)`` like scipy's Qhull wrapper (neighbour k lies
+opposite vertex k, -1 on the outer boundary). Simplices with a vertex of the initial simplex are dropped,
+so near the convex hull the result can miss hull simplices whose circumsphere reaches the far vertices;
+every simplex whose circumsphere is small compared with the set (all that the periodic ghost scheme of
+:mod:`dtfehydro.tessellation` keeps) is exactly Qhull's.
+"""
+from fractions import Fraction
+
+import numpy as np
+from numba import njit, objmode
+
+_EPS = np.finfo(np.float64).eps / 2.0  # Shewchuk's epsilon (half an ulp of 1)
+_O2_BOUND = (3.0 + 16.0 * _EPS) * _EPS
+_O3_BOUND = (7.0 + 56.0 * _EPS) * _EPS
+_IC_BOUND = (10.0 + 96.0 * _EPS) * _EPS
+_IS_BOUND = (16.0 + 224.0 * _EPS) * _EPS
+_FAR = 50.0  # the initial simplex's inradius in units of the set's extent
+
+
+# ------------------------------------------------------------------------------------- exact predicates
+
+def _det(rows):
+    """Exact determinant of a small square matrix of Fractions (Gaussian elimination)."""
+    a = [list(r) for r in rows]
+    n, det = len(a), Fraction(1)
+    for c in range(n):
+        piv = next((r for r in range(c, n) if a[r][c] != 0), None)
+        if piv is None:
+            return Fraction(0)
+        if piv != c:
+            a[c], a[piv] = a[piv], a[c]
+            det = -det
+        det *= a[c][c]
+        for r in range(c + 1, n):
+            f = a[r][c] / a[c][c]
+            for k in range(c, n):
+                a[r][k] -= f * a[c][k]
+    return det
+
+
+def _exact_sign(x, lifted):
+    """Sign of the orientation (lifted=False) or lifted in-sphere determinant of rows x[1:] - x[0]."""
+    v = [[Fraction(float(c)) for c in row] for row in x]
+    rows = [[a - b for a, b in zip(r, v[0])] for r in v[1:]]
+    if lifted:
+        rows = [r + [sum(c * c for c in r)] for r in rows]
+    d = _det(rows)
+    return int(d > 0) - int(d < 0)
+
+
+@njit(cache=True)
+def _exact(x, lifted):
+    with objmode(s="int64"):
+        s = _exact_sign(x, lifted)
+    return s
+
+
+# ------------------------------------------------------------------------------------ filtered predicates
+
+@njit(cache=True, inline="always")
+def _vid(verts, t, k, j, e):
+    return e if k == j else verts[t, k]
+
+
+@njit(cache=True)
+def _exact_orient(p, ids):
+    x = np.empty((ids.shape[0], p.shape[1]))
+    for k in range(ids.shape[0]):
+        x[k] = p[ids[k]]
+    return _exact(x, False)
+
+
+@njit(cache=True)
+def _orient(p, verts, t, j, e):
+    """Sign of det[x_k - x_0] of simplex t (vertex ids verts[t]), its vertex j replaced by point e
+    (j = -1: the simplex itself). All simplices are kept positively oriented."""
+    d = p.shape[1]
+    i0, i1, i2 = _vid(verts, t, 0, j, e), _vid(verts, t, 1, j, e), _vid(verts, t, 2, j, e)
+    if d == 2:
+        ax, ay = p[i1, 0] - p[i0, 0], p[i1, 1] - p[i0, 1]
+        bx, by = p[i2, 0] - p[i0, 0], p[i2, 1] - p[i0, 1]
+        det = ax * by - ay * bx
+        bound = _O2_BOUND * (abs(ax * by) + abs(ay * bx))
+        if det > bound:
+            return 1
+        if det < -bound:
+            return -1
+        return _exact_orient(p, np.array([i0, i1, i2]))
+    i3 = _vid(verts, t, 3, j, e)
+    a0, a1, a2 = p[i1, 0] - p[i0, 0], p[i1, 1] - p[i0, 1], p[i1, 2] - p[i0, 2]
+    b0, b1, b2 = p[i2, 0] - p[i0, 0], p[i2, 1] - p[i0, 1], p[i2, 2] - p[i0, 2]
+    c0, c1, c2 = p[i3, 0] - p[i0, 0], p[i3, 1] - p[i0, 1], p[i3, 2] - p[i0, 2]
+    det = a0 * (b1 * c2 - b2 * c1) + a1 * (b2 * c0 - b0 * c2) + a2 * (b0 * c1 - b1 * c0)
+    bound = _O3_BOUND * (abs(a0) * (abs(b1 * c2) + abs(b2 * c1)) + abs(a1) * (abs(b2 * c0) + abs(b0 * c2))
+                         + abs(a2) * (abs(b0 * c1) + abs(b1 * c0)))
+    if det > bound:
+        return 1
+    if det < -bound:
+        return -1
+    return _exact_orient(p, np.array([i0, i1, i2, i3]))
+
+
+@njit(cache=True, inline="always")
+def _det3(a0, a1, a2, b0, b1, b2, c0, c1, c2):
+    return a0 * (b1 * c2 - b2 * c1) + a1 * (b2 * c0 - b0 * c2) + a2 * (b0 * c1 - b1 * c0)
+
+
+@njit(cache=True, inline="always")
+def _perm3(a0, a1, a2, b0, b1, b2, c0, c1, c2):
+    """Permanent of |entries| of the 3x3 matrix with rows a, b, c (Shewchuk's error-bound scale)."""
+    return (abs(a0) * (abs(b1 * c2) + abs(b2 * c1)) + abs(a1) * (abs(b2 * c0) + abs(b0 * c2))
+            + abs(a2) * (abs(b0 * c1) + abs(b1 * c0)))
+
+
+@njit(cache=True)
+def _conflict(p, verts, t, e):
+    """True if point e lies strictly inside the circumsphere of the positively oriented simplex t.
+
+    Two filters before the exact sign: a cheap bound from the largest coordinate differences (the
+    permanent is at most 12 M^2 mx my in 2D, 72 M^2 mx my mz in 3D, M = max(mx, my, mz)), then
+    Shewchuk's bound from the permanent itself.
+    """
+    d = p.shape[1]
+    v0, v1, v2 = verts[t, 0], verts[t, 1], verts[t, 2]
+    if d == 2:
+        ax, ay = p[v0, 0] - p[e, 0], p[v0, 1] - p[e, 1]
+        bx, by = p[v1, 0] - p[e, 0], p[v1, 1] - p[e, 1]
+        cx, cy = p[v2, 0] - p[e, 0], p[v2, 1] - p[e, 1]
+        al, bl, cl = ax * ax + ay * ay, bx * bx + by * by, cx * cx + cy * cy
+        det = _det3(ax, ay, al, bx, by, bl, cx, cy, cl)
+        mx = max(abs(ax), abs(bx), abs(cx))
+        my = max(abs(ay), abs(by), abs(cy))
+        mm = max(mx, my)
+        bound = 2.0 * _IC_BOUND * 12.0 * mm * mm * mx * my
+        if abs(det) <= bound:
+            bound = _IC_BOUND * _perm3(ax, ay, al, bx, by, bl, cx, cy, cl)
+        if det > bound:  # 2D: positive = inside
+            return True
+        if det < -bound:
+            return False
+        ids = np.array([e, v0, v1, v2])
+    else:
+        v3 = verts[t, 3]
+        ax, ay, az = p[v0, 0] - p[e, 0], p[v0, 1] - p[e, 1], p[v0, 2] - p[e, 2]
+        bx, by, bz = p[v1, 0] - p[e, 0], p[v1, 1] - p[e, 1], p[v1, 2] - p[e, 2]
+        cx, cy, cz = p[v2, 0] - p[e, 0], p[v2, 1] - p[e, 1], p[v2, 2] - p[e, 2]
+        dx, dy, dz = p[v3, 0] - p[e, 0], p[v3, 1] - p[e, 1], p[v3, 2] - p[e, 2]
+        al = ax * ax + ay * ay + az * az
+        bl = bx * bx + by * by + bz * bz
+        cl = cx * cx + cy * cy + cz * cz
+        dl = dx * dx + dy * dy + dz * dz
+        # expansion along the lifted column; the cyclic minors carry signs -, +, -, +
+        det = (-al * _det3(bx, by, bz, cx, cy, cz, dx, dy, dz) + bl * _det3(cx, cy, cz, dx, dy, dz, ax, ay, az)
+               - cl * _det3(dx, dy, dz, ax, ay, az, bx, by, bz) + dl * _det3(ax, ay, az, bx, by, bz, cx, cy, cz))
+        mx = max(abs(ax), abs(bx), abs(cx), abs(dx))
+        my = max(abs(ay), abs(by), abs(cy), abs(dy))
+        mz = max(abs(az), abs(bz), abs(cz), abs(dz))
+        mm = max(mx, my, mz)
+        bound = 2.0 * _IS_BOUND * 72.0 * mm * mm * mx * my * mz
+        if abs(det) <= bound:
+            bound = _IS_BOUND * (al * _perm3(bx, by, bz, cx, cy, cz, dx, dy, dz)
+                                 + bl * _perm3(cx, cy, cz, dx, dy, dz, ax, ay, az)
+                                 + cl * _perm3(dx, dy, dz, ax, ay, az, bx, by, bz)
+                                 + dl * _perm3(ax, ay, az, bx, by, bz, cx, cy, cz))
+        if det < -bound:  # 3D: negative = inside
+            return True
+        if det > bound:
+            return False
+        ids = np.array([e, v0, v1, v2, v3])
+    x = np.empty((d + 2, d))
+    for k in range(d + 2):
+        x[k] = p[ids[k]]
+    return _exact(x, True) * (1 if d == 2 else -1) > 0
+
+
+# ----------------------------------------------------------------------------------------- the algorithm
+
+def morton_order(points):
+    """Order of points along a Z-order curve: spatially coherent insertion (and faster Qhull builds)."""
+    lo = points.min(axis=0)
+    span = max(float(np.ptp(points, axis=0).max()), 1e-300)
+    bits = 21 if points.shape[1] == 3 else 31
+    q = ((points - lo) / span * (2**bits - 1)).astype(np.uint64)
+    key = np.zeros(len(points), dtype=np.uint64)
+    for b in range(bits - 1, -1, -1):
+        for k in range(points.shape[1]):
+            key = (key << np.uint64(1)) | ((q[:, k] >> np.uint64(b)) & np.uint64(1))
+    return np.argsort(key, kind="stable")
+
+
+@njit(cache=True)
+def _grow(a, cap):
+    out = np.full((cap, a.shape[1]), -1, dtype=a.dtype)
+    out[:a.shape[0]] = a
+    return out
+
+
+@njit(cache=True, nogil=True)
+def _bowyer_watson(p, order):
+    """Insert p[order] (the last D+1 rows of p are the initial simplex); return (verts, nbrs, alive)."""
+    d = p.shape[1]
+    k = d + 1
+    n = p.shape[0] - k
+    cap = 8 * n + 64 if d == 3 else 3 * n + 64
+    verts = np.full((cap, k), -1, dtype=np.int32)
+    nbrs = np.full((cap, k), -1, dtype=np.int32)
+    stamp = np.zeros(cap, dtype=np.int64)      # insertion at which a simplex was tested
+    in_cav = np.zeros(cap, dtype=np.bool_)
+    free = np.empty(cap, dtype=np.int64)
+    nfree = 0
+    for j in range(k):
+        verts[0, j] = n + j
+    if _orient(p, verts, 0, -1, 0) < 0:
+        verts[0, 0], verts[0, 1] = verts[0, 1], verts[0, 0]
+    ntet = 1
+    last = 0
+    cav = np.empty(256, dtype=np.int64)
+    bnd_t = np.empty(512, dtype=np.int64)
+    bnd_f = np.empty(512, dtype=np.int64)
+    newt = np.empty(512, dtype=np.int64)
+    hsize = 4096
+    hkey = np.empty(hsize, dtype=np.int64)
+    hval = np.empty(hsize, dtype=np.int64)
+    hstamp = np.zeros(hsize, dtype=np.int64)
+    big = np.int64(p.shape[0])
+    for it in range(n):
+        e = order[it]
+        tag = it + 1
+        # ---- locate by a visibility walk
+        t = last
+        steps = 0
+        while True:
+            moved = False
+            for jj in range(k):
+                j = (jj + steps) % k
+                if _orient(p, verts, t, j, e) < 0:  # e lies beyond the face opposite vertex j
+                    t = nbrs[t, j]
+                    moved = True
+                    break
+            steps += 1
+            if not moved:
+                break
+        # ---- cavity
+        ncav = 1
+        cav[0] = t
+        in_cav[t] = True
+        stamp[t] = tag
+        nb_count = 0
+        h = 0
+        while h < ncav:
+            c = cav[h]
+            h += 1
+            for j in range(k):
+                o = nbrs[c, j]
+                if o >= 0 and stamp[o] != tag:
+                    stamp[o] = tag
+                    if _conflict(p, verts, o, e):
+                        in_cav[o] = True
+                        if ncav == cav.shape[0]:
+                            cav = np.concatenate((cav, np.empty(ncav, dtype=np.int64)))
+                        cav[ncav] = o
+                        ncav += 1
+                        continue
+                if o >= 0 and in_cav[o]:
+                    continue
+                if nb_count == bnd_t.shape[0]:
+                    bnd_t = np.concatenate((bnd_t, np.empty(nb_count, dtype=np.int64)))
+                    bnd_f = np.concatenate((bnd_f, np.empty(nb_count, dtype=np.int64)))
+                    newt = np.concatenate((newt, np.empty(nb_count, dtype=np.int64)))
+                bnd_t[nb_count] = c
+                bnd_f[nb_count] = j
+                nb_count += 1
+        if 2 * d * nb_count > hsize:  # room for the D faces through e of every new simplex
+            hsize = 2 * hsize
+            while 2 * d * nb_count > hsize:
+                hsize *= 2
+            hkey = np.empty(hsize, dtype=np.int64)
+            hval = np.empty(hsize, dtype=np.int64)
+            hstamp = np.zeros(hsize, dtype=np.int64)
+        # ---- new simplices: the cone from e over the boundary faces, in slots freed by earlier insertions
+        for b in range(nb_count):
+            c, j = bnd_t[b], bnd_f[b]
+            o = nbrs[c, j]
+            if nfree > 0:
+                nfree -= 1
+                s = free[nfree]
+            else:
+                if ntet == verts.shape[0]:
+                    newcap = 2 * verts.shape[0]
+                    verts = _grow(verts, newcap)
+                    nbrs = _grow(nbrs, newcap)
+                    stamp = np.concatenate((stamp, np.zeros(newcap - stamp.shape[0], dtype=np.int64)))
+                    in_cav = np.concatenate((in_cav, np.zeros(newcap - in_cav.shape[0], dtype=np.bool_)))
+                s = ntet
+                ntet += 1
+            newt[b] = s
+            for q in range(k):
+                verts[s, q] = verts[c, q]
+                nbrs[s, q] = -1
+            verts[s, j] = e
+            nbrs[s, j] = o
+            stamp[s] = tag
+            if o >= 0:
+                for q in range(k):
+                    if nbrs[o, q] == c:
+                        nbrs[o, q] = s
+                        break
+        for c in range(ncav):
+            in_cav[cav[c]] = False
+            if nfree == free.shape[0]:
+                free = np.concatenate((free, np.empty(nfree, dtype=np.int64)))
+            free[nfree] = cav[c]
+            nfree += 1
+        # ---- link new simplices across their faces through e (key: the other D-1 vertices)
+        for b in range(nb_count):
+            s = newt[b]
+            j = bnd_f[b]
+            for q in range(k):
+                if q == j:
+                    continue
+                if d == 3:
+                    u = -1
+                    w = -1
+                    for r in range(k):
+                        if r != j and r != q:
+                            if u < 0:
+                                u = verts[s, r]
+                            else:
+                                w = verts[s, r]
+                    key = min(u, w) * big + max(u, w)
+                else:
+                    key = verts[s, 3 - j - q]
+                slot = (key * 2654435761) & (hsize - 1)
+                while hstamp[slot] == tag and hkey[slot] != key:
+                    slot = (slot + 1) & (hsize - 1)
+                if hstamp[slot] == tag:
+                    other = hval[slot]
+                    so, qo = other // k, other % k
+                    nbrs[s, q] = so
+                    nbrs[so, qo] = s
+                else:
+                    hstamp[slot] = tag
+                    hkey[slot] = key
+                    hval[slot] = s * k + q
+        last = newt[0]
+    alive = np.ones(ntet, dtype=np.bool_)
+    for f in range(nfree):
+        alive[free[f]] = False
+    return verts[:ntet], nbrs[:ntet], alive
+
+
+def triangulate(points, order=None):
+    """Delaunay triangulation of points (N, D), D = 2 or 3: (simplices (M, D+1), neighbors (M, D+1)),
+    int64, neighbour k opposite vertex k and -1 where there is none (scipy.spatial.Delaunay layout).
+    ``order`` is the insertion order (default: Morton order)."""
+    p = np.ascontiguousarray(points, dtype=np.float64)
+    n, d = p.shape
+    if d not in (2, 3):
+        raise ValueError(f"Bowyer-Watson backend supports D = 2, 3, got D = {d}")
+    lo, hi = p.min(axis=0), p.max(axis=0)
+    centre = 0.5 * (lo + hi)
+    reach = _FAR * max(float((hi - lo).max()), 1e-300)
+    if d == 2:  # triangle with inradius `reach`
+        far = np.array([[0.0, 2.0], [-np.sqrt(3.0), -1.0], [np.sqrt(3.0), -1.0]])
+    else:       # regular tetrahedron with inradius `reach`
+        far = np.array([[1.0, 1.0, 1.0], [1.0, -1.0, -1.0], [-1.0, 1.0, -1.0], [-1.0, -1.0, 1.0]]) * np.sqrt(3.0)
+    p = np.concatenate([p, centre + reach * far])
+    if len(p) >= 2**31 // 8:
+        raise ValueError(f"too many points for the Bowyer-Watson backend ({n})")
+    verts, nbrs, alive = _bowyer_watson(p, morton_order(p[:n]) if order is None else np.asarray(order, np.int64))
+    verts, nbrs = verts.astype(np.int64), nbrs.astype(np.int64)
+    keep = alive & np.all(verts < n, axis=1)
+    new_id = np.full(len(verts) + 1, -1, dtype=np.int64)  # index -1 maps to -1 through the last entry
+    new_id[:-1][keep] = np.arange(int(keep.sum()))
+    return verts[keep], new_id[nbrs[keep]]

@@ -1,0 +1,67 @@
+"""The Bowyer-Watson backend against Qhull, and its exact predicates."""
+import numpy as np
+import pytest
+from scipy.spatial import Delaunay
+
+from dtfehydro.bowyer_watson import _conflict, _orient, triangulate
+from dtfehydro.geometry import circumspheres, simplex_volumes
+
+
+def _as_set(simplices):
+    return set(map(tuple, np.sort(simplices, axis=1)))
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_open_set_interior_matches_qhull(dim):
+    """Every simplex is Qhull's; all of Qhull's away from the hull are present; neighbours are mutual."""
+    x = np.random.default_rng(dim).random((4000, dim))
+    simp, nbrs = triangulate(x)
+    qhull = Delaunay(x, qhull_options="Qbb Qc Qz Q12")
+    ours, theirs = _as_set(simp), _as_set(qhull.simplices)
+    assert ours <= theirs
+    cen, rad = circumspheres(x[qhull.simplices])
+    inner = np.all((cen - rad[:, None] > 0.05) & (cen + rad[:, None] < 0.95), axis=1)
+    assert inner.sum() > 0.4 * len(qhull.simplices)
+    assert _as_set(qhull.simplices[inner]) <= ours
+    assert len(theirs - ours) < 0.02 * len(theirs)  # only hull simplices are missing
+    for k in range(dim + 1):
+        has = nbrs[:, k] >= 0
+        back = nbrs[nbrs[has, k]]
+        assert np.all(np.any(back == np.flatnonzero(has)[:, None], axis=1))
+        shared = np.delete(simp[has], k, axis=1)
+        for j in range(dim):
+            assert np.all(np.any(simp[nbrs[has, k]] == shared[:, j:j + 1], axis=1))
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_degenerate_lattice_is_exact(dim):
+    """Co-spherical points (a lattice, no perturbation) need the exact fallback: the result must still be
+    a Delaunay triangulation tiling the lattice's cube with positive volumes."""
+    k = 7 if dim == 3 else 12
+    g = np.stack(np.meshgrid(*[np.arange(float(k))] * dim, indexing="ij"), -1).reshape(-1, dim)
+    simp, _ = triangulate(g)
+    vol = simplex_volumes(g[simp])
+    assert vol.min() > 0.0
+    assert vol.sum() == pytest.approx((k - 1) ** dim, rel=1e-13)
+    cen, rad = circumspheres(g[simp])
+    d2 = ((g[None, :, :] - cen[:, None, :]) ** 2).sum(axis=2)
+    assert np.all(d2 >= rad[:, None] ** 2 * (1 - 1e-12))
+
+
+def test_predicates_are_exact_near_degeneracy():
+    """The in-sphere test of a point on, just inside and just outside a circumsphere (below the float
+    filter) and the orientation of a point just off a plane."""
+    tet = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+    eps = 2.0**-50
+    probes = np.array([[1.0, 1.0, 1.0], [1.0, 1.0, 1.0 - eps], [1.0, 1.0, 1.0 + eps],
+                       [0.3, 0.3, eps * 1e-3], [0.3, 0.3, -eps * 1e-3], [0.3, 0.3, 0.0]])
+    p = np.concatenate([tet, probes])
+    v = np.arange(4)[None, :]
+    assert _orient(p, v, 0, -1, 0) == 1
+    assert [_conflict(p, v, 0, 4 + i) for i in range(3)] == [False, True, False]
+    # vertex 3 replaced by a point above / below / on the plane z = 0 of the other three
+    assert [_orient(p, v, 0, 3, 7 + i) for i in range(3)] == [1, -1, 0]
+    tri = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [1.0, 1.0], [1.0, 1.0 - eps], [1.0, 1.0 + eps]])
+    v = np.arange(3)[None, :]
+    assert _orient(tri, v, 0, -1, 0) == 1
+    assert [_conflict(tri, v, 0, i) for i in (3, 4, 5)] == [False, True, False]
