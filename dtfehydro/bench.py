@@ -237,6 +237,7 @@ def bench_scaling(sizes=(16000, 64000, 256000), dims=(2, 3), steps=1, seed=0, pl
 
 def _plot_scaling(rows, path):
     import matplotlib
+    import matplotlib.ticker
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
@@ -248,6 +249,8 @@ def _plot_scaling(rows, path):
         for key, style in (("DTFE density", "o-"), ("baseline density", "s--"), ("qhull triangulation", "^:"),
                            ("DTFE step", "D-"), ("SPH step", "v-")):
             ax.loglog(n, 1e6 * np.array([r[key] for r in sub]) / n, style, label=key)
+        ax.set_xticks(n, [f"{k // 1000}k" for k in n])
+        ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
         ax.set_xlabel("N")
         ax.set_ylabel("wall time per particle [us]")
         ax.set_title(f"{dim}D, periodic random points")
