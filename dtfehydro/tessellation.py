@@ -171,6 +171,9 @@ def _slabs(moved, backend, width, margin):
     cuts = width * np.arange(k + 1) / k
     idx = [np.flatnonzero((moved[:, 0] >= cuts[j] - margin) & (moved[:, 0] < cuts[j + 1] + margin))
            for j in range(k)]
+    if min(len(i) for i in idx) < _SLAB_MIN_POINTS // 4:  # strongly clustered along x: one piece
+        ext, nbrs = _triangulate(moved, backend)
+        return [(ext, nbrs, -np.inf, np.inf)]
     with ThreadPoolExecutor(k) as pool:
         parts = list(pool.map(lambda i: triangulate(moved[i], order=np.arange(len(i)))[0], idx))
     lo, hi = cuts.copy(), cuts[1:].copy()

@@ -100,6 +100,15 @@ def test_dm72_close_to_fi_full_model():
     assert 0.5 < c.unstable_n_H[0] / 0.228 < 2 and 0.5 < c.unstable_n_H[1] / 0.822 < 2
 
 
+def test_dm72_cooling_at_fixed_electron_fraction_matches_fi_tables():
+    """With x_e = 0.1 prescribed, the dm72 cooling function is within 40 % of the Fi per-element tables
+    (physics.md 1g, computed) from 20 K to 1e4 K; it is 35 % lower at 8000 K (no N, Ne, He lines here)."""
+    T = np.array([20, 50, 100, 300, 1000, 3000, 6000, 8000, 1e4])
+    fi = np.array([4.96e-27, 5.16e-26, 1.03e-25, 2.07e-25, 2.53e-25, 2.73e-25, 3.52e-25, 4.39e-25, 8.50e-25])
+    ratio = thermo.lambda_cool(np.full(T.shape, 0.3), T, thermo.DM72(electron_fraction=0.1)) / fi
+    assert np.all((ratio > 0.6) & (ratio < 1.4)), ratio
+
+
 def test_dm72_electron_fraction():
     n = np.array([0.3, 0.3, 1, 10, 100])
     T = np.array([8000, 1e4, 100, 100, 50])
