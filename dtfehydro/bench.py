@@ -123,7 +123,7 @@ def _random_flow(n, dim, seed, gamma):
                  np.ones(dim))
 
 
-def _other_stages(state, dim):
+def _other_stages(state):
     """Stages outside the schemes, timed once on a step's particles: the DTFE geometry split into its
     parts, the radiative update (dm72 at ISM conditions, 0.1 Myr) and a snapshot write."""
     t = _Timer()
@@ -173,7 +173,7 @@ def bench_step(n, dim, steps=3, seed=0, gamma=5.0 / 3.0):
         summary[f"{label} {'simplices' if scheme.name == 'dtfe' else 'pairs'}"] = int(geo.n_elements)
     summary["DTFE/SPH time per step"] = round(summary["DTFE [s/step]"] / summary["SPH [s/step]"], 2)
     if dim >= 2:
-        stages.update(_other_stages(state, dim))
+        stages.update(_other_stages(state))
     return {"n": n, "dim": dim, "steps": steps, "stages": stages, "summary": summary}
 
 
