@@ -62,7 +62,11 @@ def _exact_sign(x, lifted):
 
 
 @njit(cache=True)
-def _exact(x, lifted):
+def _exact(p, ids, lifted):
+    """Exact sign for the points p[ids] (first row the reference point), in object mode."""
+    x = np.empty((ids.shape[0], p.shape[1]))
+    for k in range(ids.shape[0]):
+        x[k] = p[ids[k]]
     with objmode(s="int64"):
         s = _exact_sign(x, lifted)
     return s
@@ -73,14 +77,6 @@ def _exact(x, lifted):
 @njit(cache=True, inline="always")
 def _vid(verts, t, k, j, e):
     return e if k == j else verts[t, k]
-
-
-@njit(cache=True)
-def _exact_orient(p, ids):
-    x = np.empty((ids.shape[0], p.shape[1]))
-    for k in range(ids.shape[0]):
-        x[k] = p[ids[k]]
-    return _exact(x, False)
 
 
 @njit(cache=True)
@@ -98,7 +94,7 @@ def _orient(p, verts, t, j, e):
             return 1
         if det < -bound:
             return -1
-        return _exact_orient(p, np.array([i0, i1, i2]))
+        return _exact(p, np.array([i0, i1, i2]), False)
     i3 = _vid(verts, t, 3, j, e)
     a0, a1, a2 = p[i1, 0] - p[i0, 0], p[i1, 1] - p[i0, 1], p[i1, 2] - p[i0, 2]
     b0, b1, b2 = p[i2, 0] - p[i0, 0], p[i2, 1] - p[i0, 1], p[i2, 2] - p[i0, 2]
@@ -110,7 +106,7 @@ def _orient(p, verts, t, j, e):
         return 1
     if det < -bound:
         return -1
-    return _exact_orient(p, np.array([i0, i1, i2, i3]))
+    return _exact(p, np.array([i0, i1, i2, i3]), False)
 
 
 @njit(cache=True, inline="always")
@@ -180,10 +176,7 @@ def _conflict(p, verts, t, e):
         if det > bound:
             return False
         ids = np.array([e, v0, v1, v2, v3])
-    x = np.empty((d + 2, d))
-    for k in range(d + 2):
-        x[k] = p[ids[k]]
-    return _exact(x, True) * (1 if d == 2 else -1) > 0
+    return _exact(p, ids, True) * (1 if d == 2 else -1) > 0
 
 
 # ----------------------------------------------------------------------------------------- the algorithm

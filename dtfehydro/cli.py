@@ -360,9 +360,7 @@ def build_parser():
     bd.add_argument("--n", type=int, default=64000)
     bd.add_argument("--dim", type=int, choices=(2, 3), default=3)
     bd.add_argument("--npix", type=int, default=256)
-    bd.add_argument("--seed", type=int, default=0)
-    bd.add_argument("--json", action="store_true")
-    bd.set_defaults(func=_cmd_bench)
+    _bench_options(bd)
     bs = bsub.add_parser("step", help="seconds per hydro step of the DTFE and SPH schemes",
                          description="Wall time per kick-drift-kick step of the DTFE and SPH schemes on the same "
                                      "uniform random periodic particles (Mach ~0.1 random flow), split into "
@@ -370,11 +368,9 @@ def build_parser():
     bs.add_argument("--n", type=int, default=64000)
     bs.add_argument("--dim", type=int, choices=(1, 2, 3), default=3)
     bs.add_argument("--steps", type=int, default=3, help="timed steps per scheme (default 3)")
-    bs.add_argument("--seed", type=int, default=0)
     bs.add_argument("--memory", action="store_true",
                     help="also measure the peak memory of one DTFE step in a fresh process")
-    bs.add_argument("--json", action="store_true")
-    bs.set_defaults(func=_cmd_bench)
+    _bench_options(bs)
     bc = bsub.add_parser("scaling", help="time per particle against N in 2D and 3D, with a plot",
                          description="Density pipeline (Bowyer-Watson and Qhull), plain-scipy baseline and one "
                                      "hydro step of each scheme at every N and D; prints microseconds per "
@@ -382,11 +378,15 @@ def build_parser():
     bc.add_argument("--n", type=int, nargs="+", default=[16000, 64000, 256000])
     bc.add_argument("--dim", type=int, nargs="+", choices=(2, 3), default=[2, 3])
     bc.add_argument("--steps", type=int, default=1, help="timed steps per scheme (default 1)")
-    bc.add_argument("--seed", type=int, default=0)
     bc.add_argument("--out", default="runs/bench/scaling.png", help="plot path (default runs/bench/scaling.png)")
-    bc.add_argument("--json", action="store_true")
-    bc.set_defaults(func=_cmd_bench)
+    _bench_options(bc)
     return p
+
+
+def _bench_options(parser):
+    parser.add_argument("--seed", type=int, default=0, help="seed of the random particles")
+    parser.add_argument("--json", action="store_true")
+    parser.set_defaults(func=_cmd_bench)
 
 
 def main(argv=None):

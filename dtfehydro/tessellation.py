@@ -32,7 +32,7 @@ from numba import get_num_threads, njit, prange
 from scipy.spatial import Delaunay, QhullError
 
 from .bowyer_watson import morton_order, triangulate
-from .geometry import circumspheres, simplex_points, simplex_volumes, star_sum, vertex_stars
+from .geometry import circumspheres, simplex_points, simplex_volumes, star_sum, star_sum_vectors, vertex_stars
 from .validation import check_duplicates, check_positions
 
 PERTURBATION = 1e-8
@@ -80,6 +80,11 @@ class Tessellation:
         """sum over the simplices around each particle of the per-simplex values w (M,)."""
         ptr, idx = self.stars()
         return star_sum(ptr, idx, self.dim + 1, np.ascontiguousarray(w, dtype=np.float64))
+
+    def star_sum_vectors(self, coef, vec):
+        """sum over the simplices m around each particle i of coef[m] * vec[m, slot of i] (vec (M, D+1, D))."""
+        ptr, idx = self.stars()
+        return star_sum_vectors(ptr, idx, np.ascontiguousarray(coef, dtype=np.float64), vec)
 
     def location_mesh(self):
         """(simplices, neighbours) of one triangulation of ext_points for point location; built on first
@@ -165,14 +170,11 @@ def _slabs(moved, backend, width, margin):
     points, so it is the same Delaunay simplex as in one global triangulation.
     """
     k = min(get_num_threads(), len(moved) // _SLAB_MIN_POINTS, int(width // (2.0 * margin)))
-    if backend != "bowyer-watson" or k < 2:
-        ext, nbrs = _triangulate(moved, backend)
-        return [(ext, nbrs, -np.inf, np.inf)]
-    cuts = width * np.arange(k + 1) / k
+    cuts = width * np.arange(k + 1) / max(k, 1)
     idx = [np.flatnonzero((moved[:, 0] >= cuts[j] - margin) & (moved[:, 0] < cuts[j + 1] + margin))
-           for j in range(k)]
-    if min(len(i) for i in idx) < _SLAB_MIN_POINTS // 4:  # strongly clustered along x: one piece
-        ext, nbrs = _triangulate(moved, backend)
+           for j in range(k)] if backend == "bowyer-watson" and k >= 2 else []
+    if not idx or min(len(i) for i in idx) < _SLAB_MIN_POINTS // 4:
+        ext, nbrs = _triangulate(moved, backend)  # one piece (also when clustered along x)
         return [(ext, nbrs, -np.inf, np.inf)]
     with ThreadPoolExecutor(k) as pool:
         parts = list(pool.map(lambda i: triangulate(moved[i], order=np.arange(len(i)))[0], idx))
@@ -182,7 +184,9 @@ def _slabs(moved, backend, width, margin):
 
 
 def _tiles(points, simplices, vol_box):
-    return abs(simplex_volumes(simplex_points(points, simplices)).sum() - vol_box) <= 1e-9 * vol_box
+    """(do the simplex volumes tile the box?, the volumes)"""
+    vol = simplex_volumes(simplex_points(points, simplices))
+    return abs(vol.sum() - vol_box) <= 1e-9 * vol_box, vol
 
 
 def _vertex_keys(orig_v, img_v, d):
@@ -237,7 +241,8 @@ def _gather(orig_v, img_v, rows, within):
 
 def _canonical_order(orig_v, img_v, d):
     """Sort vertices within each simplex and the simplices themselves by (particle, image) keys, so the
-    result depends only on the tessellation, not on the backend's output order, the ghosts or the margin."""
+    result depends only on the tessellation, not on the backend's output order, the ghosts or the margin.
+    Returns (simplices, images, rows), rows the order of the input simplices."""
     key, _, _ = _vertex_keys(orig_v, img_v, d)
     within = _sort_rows(key)
     if key.max() < 2**31:  # pack pairs of keys into one int64 each: a 2-key lexsort instead of D+1 keys
@@ -247,7 +252,7 @@ def _canonical_order(orig_v, img_v, d):
         rows = np.lexsort(packed[::-1])
     else:
         rows = np.lexsort(key.T[::-1])
-    return _gather(np.ascontiguousarray(orig_v), np.ascontiguousarray(img_v), rows, within)
+    return (*_gather(np.ascontiguousarray(orig_v), np.ascontiguousarray(img_v), rows, within), rows)
 
 
 def delaunay(positions, box=None, *, margin=None, check=True, backend="auto"):
@@ -305,7 +310,7 @@ def delaunay(positions, box=None, *, margin=None, check=True, backend="auto"):
             need = max(need, float(rad[keep].max(initial=0.0)))
         ext_keep = np.concatenate(kept)
         need = np.full(d, need)
-        tiles = _tiles(pts, ext_keep, vol_box)
+        tiles, vol = _tiles(pts, ext_keep, vol_box)
         ext, nbrs = slabs[0][:2] if len(slabs) == 1 else (None, None)
         if not tiles and np.all(need <= m):
             # a circumcentre on the box boundary (co-spherical sets) can be counted twice or never:
@@ -316,12 +321,12 @@ def delaunay(positions, box=None, *, margin=None, check=True, backend="auto"):
             keep = _lowest_vertex_real(orig[ext], img[ext], d)
             need = np.max(np.maximum(rad[keep, None] - cen[keep], cen[keep] + rad[keep, None] - b), axis=0)
             ext_keep = ext[keep]
-            tiles = _tiles(pts, ext_keep, vol_box)
+            tiles, vol = _tiles(pts, ext_keep, vol_box)
         if np.all(need <= m) and tiles:
-            simp, images = _canonical_order(orig[ext_keep], img[ext_keep], d)
+            simp, images, rows = _canonical_order(orig[ext_keep], img[ext_keep], d)
             tess = Tessellation(d, n, b, simp, images, pts, ext, nbrs, orig.astype(np.int64),
                                 float(m.max()), float(need.max()), moved)
-            _check_vertices(tess, n, simplex_volumes(tess.vertex_coordinates(x)))
+            _check_vertices(tess, n, vol[rows])
             return tess
         if np.all(m >= b):
             break

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..dtfe import contiguous_volumes
-from ..geometry import simplex_sums, star_sum_vectors, volume_gradients, volume_rates
+from ..geometry import simplex_sums, volume_gradients, volume_rates
 from ..sph import DEFAULT_NEIGHBOURS
 from ..tessellation import delaunay
 from . import IdealGas
@@ -116,8 +116,7 @@ class DTFEScheme(IdealGas):
         P = self.pressure(geo, u)
         q = self.viscous_pressure(geo, u, v)
         PT = simplex_sums(P, simp) + (d + 1) * q
-        ptr, idx = geo.tess.stars()
-        F = star_sum_vectors(ptr, idx, PT / (d + 1), geo.gradients)
+        F = geo.tess.star_sum_vectors(PT / (d + 1), geo.gradients)
         return F, (P, q)
 
     def heating(self, geo, work, v):
