@@ -17,7 +17,7 @@ from .schemes.dtfe import DTFEScheme
 from .schemes.sph import SPHScheme
 from .snapshot import Snapshot, UnitSystem, write_snapshot
 from .sph import smoothing_lengths, sph_density
-from .tessellation import _ghosts, delaunay
+from .tessellation import Tessellator, _ghosts, delaunay
 from .units import internal_energy_from_temperature, mass_density_from_nH
 
 
@@ -79,7 +79,7 @@ def bench_density(n, dim, seed=0, npix=256):
         "backends identical": bool(np.array_equal(tess.simplices, tess_q.simplices)
                                    and np.array_equal(tess.images, tess_q.images)),
         "ghost margin [mean spacings]": round(tess.margin / spacing, 3),
-        "points triangulated (with ghosts)": int(len(tess.ext_points)),
+        "points triangulated (with ghosts)": int(len(tess.location_mesh()[0])),
         "max |rho/rho_baseline - 1|": agree}}
 
 
@@ -128,7 +128,7 @@ def _other_stages(state):
     parts, the radiative update (dm72 at ISM conditions, 0.1 Myr) and a snapshot write."""
     t = _Timer()
     x, box = state.x, state.box
-    tess = t("DTFE geometry: triangulation", delaunay, x, box, check=False)
+    tess = t("DTFE geometry: triangulation rebuilt from scratch", delaunay, x, box, check=False)
     vol, _ = t("DTFE geometry: volumes and gradients", volume_gradients, tess.vertex_coordinates(x))
     t("DTFE geometry: W_i", contiguous_volumes, tess, x, volumes=vol)
     units, n = UnitSystem(), len(x)
@@ -146,13 +146,16 @@ def _other_stages(state):
 def bench_step(n, dim, steps=3, seed=0, gamma=5.0 / 3.0):
     """Seconds per KDK step of the DTFE and SPH schemes on the same particles, split by scheme stage.
 
-    Each step is one geometry (re-triangulation or neighbour search, with densities), two force and two
-    energy-equation evaluations and one time-step estimate; the initial geometry is not timed. The DTFE
-    geometry's parts, a radiative update and a snapshot write are timed once on the same particles.
+    Each step is one geometry (kinetic re-triangulation or neighbour search, with densities), two force
+    and two energy-equation evaluations and one time-step estimate; the initial geometry is not timed.
+    The DTFE geometry's parts (with a triangulation rebuilt from scratch), a radiative update and a
+    snapshot write are timed once on the same particles.
     """
     if steps < 1:
         raise ValueError(f"steps must be >= 1, got {steps}")
     schemes = (DTFEScheme(gamma), SPHScheme(gamma))
+    if dim == 3:
+        _compile_kinetic()
     for scheme in schemes:  # compile the numba kernels outside the timings
         warm = _random_flow(500, dim, seed + 1, gamma)
         Integrator(scheme).step(warm, 1e-4)
@@ -175,6 +178,74 @@ def bench_step(n, dim, steps=3, seed=0, gamma=5.0 / 3.0):
     if dim >= 2:
         stages.update(_other_stages(state))
     return {"n": n, "dim": dim, "steps": steps, "stages": stages, "summary": summary}
+
+
+def _smooth_flow(n, seed, gamma, mach=1.0, modes=64, kmax=8):
+    """Uniform random periodic particles at rho = u = 1 moving with a smooth random velocity field (the
+    sum of Fourier modes of wavelength >= box/kmax) of rms Mach number `mach`: turbulence-like moves."""
+    rng = np.random.default_rng(seed)
+    x = rng.random((n, 3))
+    k = 2.0 * np.pi * rng.integers(-kmax, kmax + 1, size=(modes, 3))
+    v = np.cos(x @ k.T + rng.uniform(0.0, 2.0 * np.pi, modes)) @ rng.standard_normal((modes, 3))
+    v *= mach * np.sqrt(gamma * (gamma - 1.0)) / np.sqrt(np.mean(np.sum(v**2, axis=1)))
+    return State(x, v, np.full(n, 1.0 / n), np.ones(n), np.arange(n, dtype=np.uint64), np.ones(3))
+
+
+def _compile_kinetic():
+    """Run every kernel of the kinetic updates once, outside the timings: moves of 3% of the spacing
+    give flips and inverted tetrahedra to remove and re-insert."""
+    rng = np.random.default_rng(1)
+    x = rng.random((4000, 3))
+    tessellate = Tessellator()
+    for _ in range(3):
+        tessellate(x, np.ones(3))
+        x = np.mod(x + 0.002 * rng.standard_normal(x.shape), 1.0)
+
+
+def bench_kinetic(n, steps=5, seed=0, flow="smooth", gamma=5.0 / 3.0):
+    """Kinetic update against rebuild of the 3D periodic tessellation at CFL-limited moves.
+
+    The positions come from DTFE hydro steps (time step from the CFL condition) of random particles in a
+    smooth Mach 1 flow (``flow="smooth"``) or with uncorrelated Mach 0.1 velocities (``"random"``, the
+    flow of ``bench step``, the worst case: neighbours move independently). Each step's positions are then
+    tessellated both ways and the results compared.
+    """
+    if flow not in ("smooth", "random"):
+        raise ValueError(f"flow must be 'smooth' or 'random', got {flow!r}")
+    state = _smooth_flow(n, seed, gamma) if flow == "smooth" else _random_flow(n, 3, seed, gamma)
+    integ = Integrator(DTFEScheme(gamma, retriangulation="rebuild"))
+    positions = [state.x.copy()]
+    for _ in range(steps):
+        integ.step(state, integ.timestep(state))
+        positions.append(state.x.copy())
+    _compile_kinetic()
+    kinetic, rebuild = Tessellator(), Tessellator(kinetic=False)
+    kinetic(positions[0], state.box)
+    rebuild(positions[0], state.box)
+    spacing = n ** (-1.0 / 3.0)
+    rows = []
+    for prev, x in zip(positions[:-1], positions[1:]):
+        t0 = time.perf_counter()
+        tk = kinetic(x, state.box)
+        t1 = time.perf_counter()
+        tr = rebuild(x, state.box)
+        t2 = time.perf_counter()
+        d = x - prev
+        d -= np.rint(d)
+        moved = np.sqrt(np.sum(d**2, axis=1)) / spacing
+        rows.append({"kinetic [s]": t1 - t0, "rebuild [s]": t2 - t1, "method": kinetic.last["method"],
+                     "equal": bool(np.array_equal(tk.simplices, tr.simplices) and np.array_equal(tk.images, tr.images)),
+                     "mean move [spacings]": float(moved.mean()), "max move [spacings]": float(moved.max()),
+                     **{k: kinetic.last.get(k, 0) for k in ("flips", "inverted", "removed", "created")},
+                     "simplices": len(tr.simplices)})
+    tk, tr = (float(np.mean([r[k] for r in rows])) for k in ("kinetic [s]", "rebuild [s]"))
+    return {"n": n, "flow": flow, "steps": rows, "summary": {
+        "kinetic update [s]": round(tk, 4), "rebuild [s]": round(tr, 4), "rebuild / kinetic": round(tr / tk, 2),
+        "all equal to the rebuild": all(r["equal"] for r in rows),
+        "kinetic updates / steps": f"{kinetic.counts['kinetic']}/{steps}",
+        "simplices created per step [%]": round(100 * np.mean([r["created"] / r["simplices"] for r in rows]), 2),
+        "mean move [spacings]": round(float(np.mean([r["mean move [spacings]"] for r in rows])), 4),
+        "max move [spacings]": round(max(r["max move [spacings]"] for r in rows), 4)}}
 
 
 _MEMORY_PROBE = """

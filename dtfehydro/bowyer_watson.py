@@ -80,11 +80,9 @@ def _vid(verts, t, k, j, e):
 
 
 @njit(cache=True)
-def _orient(p, verts, t, j, e):
-    """Sign of det[x_k - x_0] of simplex t (vertex ids verts[t]), its vertex j replaced by point e
-    (j = -1: the simplex itself). All simplices are kept positively oriented."""
+def orient(p, i0, i1, i2, i3):
+    """Sign of det[x_k - x_0] of the points p[i0], ..., p[iD] (i3 unused in 2D)."""
     d = p.shape[1]
-    i0, i1, i2 = _vid(verts, t, 0, j, e), _vid(verts, t, 1, j, e), _vid(verts, t, 2, j, e)
     if d == 2:
         ax, ay = p[i1, 0] - p[i0, 0], p[i1, 1] - p[i0, 1]
         bx, by = p[i2, 0] - p[i0, 0], p[i2, 1] - p[i0, 1]
@@ -95,7 +93,6 @@ def _orient(p, verts, t, j, e):
         if det < -bound:
             return -1
         return _exact(p, np.array([i0, i1, i2]), False)
-    i3 = _vid(verts, t, 3, j, e)
     a0, a1, a2 = p[i1, 0] - p[i0, 0], p[i1, 1] - p[i0, 1], p[i1, 2] - p[i0, 2]
     b0, b1, b2 = p[i2, 0] - p[i0, 0], p[i2, 1] - p[i0, 1], p[i2, 2] - p[i0, 2]
     c0, c1, c2 = p[i3, 0] - p[i0, 0], p[i3, 1] - p[i0, 1], p[i3, 2] - p[i0, 2]
@@ -110,6 +107,14 @@ def _orient(p, verts, t, j, e):
 
 
 @njit(cache=True, inline="always")
+def _orient(p, verts, t, j, e):
+    """orient() of simplex t (vertex ids verts[t]), its vertex j replaced by point e (j = -1: the
+    simplex itself). All simplices are kept positively oriented."""
+    i3 = _vid(verts, t, 3, j, e) if p.shape[1] == 3 else 0
+    return orient(p, _vid(verts, t, 0, j, e), _vid(verts, t, 1, j, e), _vid(verts, t, 2, j, e), i3)
+
+
+@njit(cache=True, inline="always")
 def _det3(a0, a1, a2, b0, b1, b2, c0, c1, c2):
     return a0 * (b1 * c2 - b2 * c1) + a1 * (b2 * c0 - b0 * c2) + a2 * (b0 * c1 - b1 * c0)
 
@@ -121,16 +126,22 @@ def _perm3(a0, a1, a2, b0, b1, b2, c0, c1, c2):
             + abs(a2) * (abs(b0 * c1) + abs(b1 * c0)))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _conflict(p, verts, t, e):
-    """True if point e lies strictly inside the circumsphere of the positively oriented simplex t.
+    """in_sphere() of point e and the simplex t (vertex ids verts[t])."""
+    return in_sphere(p, e, verts[t, 0], verts[t, 1], verts[t, 2], verts[t, 3] if p.shape[1] == 3 else 0)
+
+
+@njit(cache=True)
+def in_sphere(p, e, v0, v1, v2, v3):
+    """True if p[e] lies strictly inside the circumsphere of the positively oriented simplex
+    p[v0], ..., p[vD] (v3 unused in 2D).
 
     Two filters before the exact sign: a cheap bound from the largest coordinate differences (the
     permanent is at most 12 M^2 mx my in 2D, 72 M^2 mx my mz in 3D, M = max(mx, my, mz)), then
     Shewchuk's bound from the permanent itself.
     """
     d = p.shape[1]
-    v0, v1, v2 = verts[t, 0], verts[t, 1], verts[t, 2]
     if d == 2:
         ax, ay = p[v0, 0] - p[e, 0], p[v0, 1] - p[e, 1]
         bx, by = p[v1, 0] - p[e, 0], p[v1, 1] - p[e, 1]
@@ -149,7 +160,6 @@ def _conflict(p, verts, t, e):
             return False
         ids = np.array([e, v0, v1, v2])
     else:
-        v3 = verts[t, 3]
         ax, ay, az = p[v0, 0] - p[e, 0], p[v0, 1] - p[e, 1], p[v0, 2] - p[e, 2]
         bx, by, bz = p[v1, 0] - p[e, 0], p[v1, 1] - p[e, 1], p[v1, 2] - p[e, 2]
         cx, cy, cz = p[v2, 0] - p[e, 0], p[v2, 1] - p[e, 1], p[v2, 2] - p[e, 2]
@@ -355,6 +365,29 @@ def _bowyer_watson(p, order):
     return verts[:ntet], nbrs[:ntet], alive
 
 
+@njit(cache=True)
+def with_initial_simplex(p):
+    """The points p (N, D) followed by the D+1 vertices of the initial simplex: a triangle or regular
+    tetrahedron of inradius _FAR times the extent of p, centred on it."""
+    n, d = p.shape
+    centre = np.empty(d)
+    extent = 1e-300
+    for c in range(d):
+        lo, hi = p[:, c].min(), p[:, c].max()
+        centre[c] = 0.5 * (lo + hi)
+        extent = max(extent, hi - lo)
+    if d == 2:
+        far = np.array([[0.0, 2.0], [-np.sqrt(3.0), -1.0], [np.sqrt(3.0), -1.0]])
+    else:
+        far = np.array([[1.0, 1.0, 1.0], [1.0, -1.0, -1.0], [-1.0, 1.0, -1.0], [-1.0, -1.0, 1.0]]) * np.sqrt(3.0)
+    out = np.empty((n + d + 1, d))
+    out[:n] = p
+    for k in range(d + 1):
+        for c in range(d):
+            out[n + k, c] = centre[c] + _FAR * extent * far[k, c]
+    return out
+
+
 def triangulate(points, order=None):
     """Delaunay triangulation of points (N, D), D = 2 or 3: (simplices (M, D+1), neighbors (M, D+1)),
     int64, neighbour k opposite vertex k and -1 where there is none (scipy.spatial.Delaunay layout).
@@ -363,14 +396,7 @@ def triangulate(points, order=None):
     n, d = p.shape
     if d not in (2, 3):
         raise ValueError(f"Bowyer-Watson backend supports D = 2, 3, got D = {d}")
-    lo, hi = p.min(axis=0), p.max(axis=0)
-    centre = 0.5 * (lo + hi)
-    reach = _FAR * max(float((hi - lo).max()), 1e-300)
-    if d == 2:  # triangle with inradius `reach`
-        far = np.array([[0.0, 2.0], [-np.sqrt(3.0), -1.0], [np.sqrt(3.0), -1.0]])
-    else:       # regular tetrahedron with inradius `reach`
-        far = np.array([[1.0, 1.0, 1.0], [1.0, -1.0, -1.0], [-1.0, 1.0, -1.0], [-1.0, -1.0, 1.0]]) * np.sqrt(3.0)
-    p = np.concatenate([p, centre + reach * far])
+    p = with_initial_simplex(p)
     if len(p) >= 2**31 // 8:
         raise ValueError(f"too many points for the Bowyer-Watson backend ({n})")
     verts, nbrs, alive = _bowyer_watson(p, morton_order(p[:n]) if order is None else np.asarray(order, np.int64))

@@ -221,7 +221,7 @@ def _cmd_phase(args):
 
 
 def _cmd_bench(args):
-    from .bench import bench_density, bench_scaling, bench_step, peak_memory
+    from .bench import bench_density, bench_kinetic, bench_scaling, bench_step, peak_memory
 
     if args.what == "scaling":
         rows = bench_scaling(tuple(args.n), tuple(args.dim), steps=args.steps, seed=args.seed, plot=args.out)
@@ -235,7 +235,20 @@ def _cmd_bench(args):
         if args.out:
             print(f"plot: {args.out}")
         return 0
-    if args.what == "density":
+    if args.what == "kinetic":
+        result = bench_kinetic(args.n, steps=args.steps, seed=args.seed, flow=args.flow)
+        if not args.json:
+            print(f"{'step':>4} {'kinetic [s]':>11} {'rebuild [s]':>11} {'ratio':>6} {'equal':>5} {'mean/max move':>15} "
+                  f"{'flips':>6} {'inverted':>8} {'created':>8}")
+            for i, r in enumerate(result["steps"], 1):
+                print(f"{i:>4} {r['kinetic [s]']:>11.4f} {r['rebuild [s]']:>11.4f} "
+                      f"{r['rebuild [s]'] / r['kinetic [s]']:>6.2f} {str(r['equal']):>5} "
+                      f"{r['mean move [spacings]']:>7.4f}/{r['max move [spacings]']:<7.4f} {r['flips']:>6} "
+                      f"{r['inverted']:>8} {r['created']:>8}")
+            for k, v in result["summary"].items():
+                print(f"{k:40s} {v}")
+            return 0
+    elif args.what == "density":
         result = bench_density(args.n, args.dim, seed=args.seed, npix=args.npix)
     else:
         result = bench_step(args.n, args.dim, steps=args.steps, seed=args.seed)
@@ -371,6 +384,14 @@ def build_parser():
     bs.add_argument("--memory", action="store_true",
                     help="also measure the peak memory of one DTFE step in a fresh process")
     _bench_options(bs)
+    bk = bsub.add_parser("kinetic", help="kinetic re-triangulation against rebuilding, at CFL-limited moves",
+                         description="Positions from DTFE hydro steps (CFL time step) of random periodic particles "
+                                     "in a smooth Mach 1 flow (or uncorrelated Mach 0.1 velocities), tessellated by "
+                                     "a kinetic update of the previous step and by a rebuild; times and equality.")
+    bk.add_argument("--n", type=int, default=64000)
+    bk.add_argument("--steps", type=int, default=5, help="hydro steps (default 5)")
+    bk.add_argument("--flow", choices=("smooth", "random"), default="smooth")
+    _bench_options(bk)
     bc = bsub.add_parser("scaling", help="time per particle against N in 2D and 3D, with a plot",
                          description="Density pipeline (Bowyer-Watson and Qhull), plain-scipy baseline and one "
                                      "hydro step of each scheme at every N and D; prints microseconds per "

@@ -72,6 +72,9 @@ SCHEMA = {
         "adiabatic_index": Key(float, 5.0 / 3.0, _gamma),
         "tessellation": Key(str, "auto", choices=BACKENDS,
                             doc="DTFE: Delaunay backend (auto: bowyer-watson for periodic boxes, qhull for open)"),
+        "retriangulation": Key(str, "kinetic", choices=("kinetic", "rebuild"),
+                               doc="DTFE: update the previous step's tessellation by flips (kinetic; periodic "
+                                   "3D boxes, same result) or build a new one every step (rebuild)"),
         "viscosity_C1": Key(float, 0.25, _non_negative, doc="linear (Landshoff) viscosity coefficient"),
         "viscosity_C2": Key(float, 1.0, _non_negative, doc="quadratic (von Neumann-Richtmyer) coefficient"),
         "viscosity_alpha": Key(float, 1.0, _non_negative, doc="SPH: linear Monaghan viscosity coefficient alpha"),

@@ -56,14 +56,14 @@ def dtfe_interpolate(positions, values, points, box=None, *, tess=None):
         tess = delaunay(x, b, check=False)
     p = _wrap(points, b, tess.dim)
     # start each walk at a simplex incident on the nearest tessellation vertex
-    mesh, neighbours = tess.location_mesh()
-    first = np.zeros(len(tess.ext_points), dtype=np.int64)
+    points_ext, orig, mesh, neighbours = tess.location_mesh()
+    first = np.zeros(len(points_ext), dtype=np.int64)
     first[mesh.ravel()] = np.repeat(np.arange(len(mesh)), tess.dim + 1)
-    _, near = cKDTree(tess.ext_points).query(p, workers=-1)
+    _, near = cKDTree(points_ext).query(p, workers=-1)
     start = first[near]
-    simplex, bary = locate_points(p, tess.ext_points, mesh, neighbours, start, 1e-12)
+    simplex, bary = locate_points(p, points_ext, mesh, neighbours, start, 1e-12)
     vv = v.reshape(len(v), -1)
-    node = tess.ext_orig[mesh[np.maximum(simplex, 0)]]  # (P, D+1)
+    node = orig[mesh[np.maximum(simplex, 0)]]  # (P, D+1)
     out = np.einsum("pk,pkc->pc", bary, vv[node])
     out[simplex < 0] = np.nan
     return out.reshape((len(p),) + v.shape[1:])

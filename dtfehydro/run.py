@@ -34,7 +34,7 @@ def make_scheme(hydro):
     """The hydro scheme of a resolved Hydro section; both share the interface the integrator drives."""
     if hydro["scheme"] == "dtfe":
         return DTFEScheme(hydro["adiabatic_index"], hydro["viscosity_C1"], hydro["viscosity_C2"],
-                          hydro["tessellation"])
+                          hydro["tessellation"], hydro["retriangulation"])
     if hydro["scheme"] == "sph":
         return SPHScheme(hydro["adiabatic_index"], hydro["viscosity_alpha"], hydro["viscosity_beta"],
                          hydro["balsara_switch"], hydro["n_neighbours"])

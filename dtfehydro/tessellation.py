@@ -2,8 +2,10 @@
 
 ``delaunay(positions, box)`` returns a :class:`Tessellation`; the physics only uses its fields
 ``simplices`` (real particle indices, every periodic simplex exactly once), ``images`` (the periodic
-image of each vertex) and, for point location, the extended triangulation. A backend only has to return
-simplices and neighbours of a point set (``_triangulate``):
+image of each vertex) and, for point location, ``location_mesh()``. A time integrator asks a
+:class:`Tessellator` instead, which updates the previous step's tessellation kinetically where it can
+(:mod:`dtfehydro.kinetic`) and gives the same result. A backend only has to return simplices and
+neighbours of a point set (``_triangulate``):
 
 * ``"qhull"``: scipy's Qhull wrapper;
 * ``"bowyer-watson"``: the numba incremental construction of :mod:`dtfehydro.bowyer_watson` with exact
@@ -50,9 +52,8 @@ class Tessellation:
 
     simplices : (M, D+1) int64, real particle indices; every simplex of the (periodic) tessellation once.
     images    : (M, D+1, D) int8, periodic image of each vertex: x = positions[s] + images * box.
-    ext_points, ext_orig : the points triangulated (with ghosts for periodic boxes) and the real particle
-        of each; ``location_mesh()`` gives one triangulation of them for point location.
-    margin    : ghost margin used (0 for an open set).
+    positions : (N, D) the particles tessellated.
+    margin    : ghost margin of the point-location mesh (0 for an open set).
     margin_needed : largest circumradius of a kept simplex, the smallest margin that verifies (0 if open).
     """
 
@@ -61,13 +62,10 @@ class Tessellation:
     box: np.ndarray | None
     simplices: np.ndarray
     images: np.ndarray
-    ext_points: np.ndarray
-    ext_simplices: np.ndarray | None
-    ext_neighbors: np.ndarray | None
-    ext_orig: np.ndarray
-    margin: float
+    positions: np.ndarray
+    margin: float = 0.0
     margin_needed: float = 0.0
-    ext_perturbed: np.ndarray | None = None  # connectivity coordinates, to build the mesh on demand
+    _location: tuple | None = None
     _stars: tuple | None = None
 
     def stars(self):
@@ -87,11 +85,13 @@ class Tessellation:
         return star_sum_vectors(ptr, idx, np.ascontiguousarray(coef, dtype=np.float64), vec)
 
     def location_mesh(self):
-        """(simplices, neighbours) of one triangulation of ext_points for point location; built on first
-        use when the tessellation was assembled from slabs triangulated in parallel."""
-        if self.ext_simplices is None:
-            self.ext_simplices, self.ext_neighbors = _triangulate(self.ext_perturbed, "bowyer-watson")
-        return self.ext_simplices, self.ext_neighbors
+        """(points, particle of each point, simplices, neighbours): one triangulation of the particles
+        and, in a periodic box, their ghost images within the margin, for point location (Eq. 5).
+        Built on first use unless the tessellation was computed in one piece."""
+        if self._location is None:
+            pts, orig, _, moved = _ghost_points(self.positions, self.box, np.full(self.dim, self.margin))
+            self._location = (pts, orig) + _triangulate(moved, "bowyer-watson")
+        return self._location
 
     def vertex_coordinates(self, positions):
         """Unwrapped vertex coordinates (M, D+1, D) of the simplices for the given positions."""
@@ -115,8 +115,26 @@ def _ghosts(x, box, margin):
     return pts, orig, img
 
 
+def _ghost_points(x, box, margin, noise=None):
+    """Particles and ghost images within the margin in Morton order: (points, particle of each, image
+    shifts, connectivity coordinates = points + the particle's perturbation)."""
+    pts, orig, img = _ghosts(x, box, margin)
+    order = morton_order(pts)
+    pts, orig, img = pts[order], orig[order], img[order]
+    if noise is None:
+        noise = perturbation(len(x), box)
+    return pts, orig, img, pts + noise[orig]
+
+
 def _perturbation(n, d, spacing):
     return np.random.default_rng(_SEED).uniform(-1.0, 1.0, size=(n, d)) * (PERTURBATION * spacing)
+
+
+def perturbation(n, box):
+    """The displacements (n, D) of the connectivity coordinates of n particles in a periodic box: the
+    tessellation is that of positions + perturbation(n, box)."""
+    d = len(box)
+    return _perturbation(n, d, (float(np.prod(box)) / n) ** (1.0 / d))
 
 
 def _triangulate(points, backend):
@@ -157,7 +175,8 @@ def _line(x, box):
     nb = np.full((ne - 1, 2), -1, dtype=np.int64)
     nb[:-1, 0] = np.arange(1, ne - 1)  # opposite vertex 0 (left end) lies the right neighbour
     nb[1:, 1] = np.arange(0, ne - 2)
-    return Tessellation(1, n, box, simp.astype(np.int64), images, ext_pts, ext_simp, nb, ext_orig.astype(np.int64), 0.0)
+    return Tessellation(1, n, box, simp.astype(np.int64), images, x,
+                        _location=(ext_pts, ext_orig.astype(np.int64), ext_simp, nb))
 
 
 def _slabs(moved, backend, width, margin):
@@ -282,8 +301,8 @@ def delaunay(positions, box=None, *, margin=None, check=True, backend="auto"):
             raise ValueError("the bowyer-watson backend needs a periodic box (it builds no convex hull)")
         spacing = span / n ** (1.0 / d)
         simp, nbrs = _triangulate(x + _perturbation(n, d, spacing), "qhull")
-        tess = Tessellation(d, n, None, simp, np.zeros(simp.shape + (d,), dtype=np.int8), x, simp,
-                            nbrs, np.arange(n), 0.0)
+        tess = Tessellation(d, n, None, simp, np.zeros(simp.shape + (d,), dtype=np.int8), x,
+                            _location=(x, np.arange(n), simp, nbrs))
         _check_vertices(tess, n, simplex_volumes(x[simp]))
         return tess
 
@@ -291,13 +310,10 @@ def delaunay(positions, box=None, *, margin=None, check=True, backend="auto"):
     spacing = (vol_box / n) ** (1.0 / d)
     m = np.full(d, _MARGIN[d] * spacing if margin is None else float(margin))
     m = np.minimum(m, b)
-    noise = _perturbation(n, d, spacing)
+    noise = perturbation(n, b)
     backend = "bowyer-watson" if backend == "auto" else backend
     for _ in range(20):
-        pts, orig, img = _ghosts(x, b, m)
-        order = morton_order(pts)
-        pts, orig, img = pts[order], orig[order], img[order]
-        moved = pts + noise[orig]
+        pts, orig, img, moved = _ghost_points(x, b, m, noise)
         # The backend tested the emptiness of the perturbed points' circumspheres. Keep the one translate
         # of each periodic simplex whose circumcentre lies in the box; it is a true Delaunay simplex if
         # its sphere lies inside the ghost region, i.e. if its radius is at most the margin.
@@ -324,8 +340,8 @@ def delaunay(positions, box=None, *, margin=None, check=True, backend="auto"):
             tiles, vol = _tiles(pts, ext_keep, vol_box)
         if np.all(need <= m) and tiles:
             simp, images, rows = _canonical_order(orig[ext_keep], img[ext_keep], d)
-            tess = Tessellation(d, n, b, simp, images, pts, ext, nbrs, orig.astype(np.int64),
-                                float(m.max()), float(need.max()), moved)
+            tess = Tessellation(d, n, b, simp, images, x, float(m.max()), float(need.max()),
+                                None if ext is None else (pts, orig.astype(np.int64), ext, nbrs))
             _check_vertices(tess, n, vol[rows])
             return tess
         if np.all(m >= b):
@@ -335,6 +351,55 @@ def delaunay(positions, box=None, *, margin=None, check=True, backend="auto"):
         f"periodic tessellation could not be verified with a ghost margin up to the box size "
         f"({n} particles is too few for this box, or the point set is extremely clustered)"
     )
+
+
+class Tessellator:
+    """Tessellations of the successive positions of one particle set, one per time step.
+
+    With ``kinetic=True`` a periodic 3D tessellation is updated from the previous one
+    (:class:`dtfehydro.kinetic.KineticMesh`: flips and local re-insertion, certified Delaunay) and rebuilt
+    with :func:`delaunay` only when that fails or nothing can be tracked (open sets, D < 3, the first
+    step). Rebuilds start from the ghost margin the previous step needed. Either way the result is the
+    tessellation ``delaunay(x, box)`` gives, in the same canonical order. ``counts`` tallies kinetic
+    updates and rebuilds; ``last`` describes the last step.
+    """
+
+    def __init__(self, backend="auto", kinetic=True):
+        if backend not in BACKENDS:
+            raise ValueError(f"unknown tessellation backend {backend!r}; choose one of {', '.join(BACKENDS)}")
+        self.backend = backend
+        self.kinetic = bool(kinetic)
+        self._mesh = None
+        self._margin_spacings = None  # ghost margin the last tessellation needed, in mean spacings
+        self.counts = {"kinetic": 0, "rebuilt": 0}
+        self.last = {}
+
+    def __call__(self, x, box):
+        n, d = x.shape
+        spacing = None if box is None else (float(np.prod(box)) / n) ** (1.0 / d)
+        tess = None
+        if self._mesh is not None and self._mesh.n == n:
+            out = self._mesh.update(x, x + self._noise)
+            self.last = {"method": "kinetic", **self._mesh.stats}
+            if out is not None:
+                simp, images, rmax = out
+                margin = min(1.15 * rmax, float(np.min(box)))
+                tess = Tessellation(d, n, box, simp, images, x, margin, rmax)
+                self.counts["kinetic"] += 1
+            else:
+                self._mesh = None
+        if tess is None:
+            guess = None if self._margin_spacings is None else self._margin_spacings * spacing
+            tess = delaunay(x, box, check=False, margin=guess, backend=self.backend)
+            self.counts["rebuilt"] += 1
+            self.last = {"method": "rebuilt", "failed kinetic": self.last} if self.last else {"method": "rebuilt"}
+            if self.kinetic and box is not None and d == 3:
+                from .kinetic import KineticMesh  # noqa: PLC0415 (numba module compiled on first use only)
+                self._noise = perturbation(n, box)
+                self._mesh = KineticMesh.from_tessellation(tess, x, x + self._noise)
+        if box is not None:  # next rebuild's first guess: 15% above what this one needed
+            self._margin_spacings = 1.15 * tess.margin_needed / spacing
+        return tess
 
 
 def _check_vertices(tess, n, volumes):

@@ -12,7 +12,7 @@ from dtfehydro.config import ConfigError, load_config
 from dtfehydro.snapshot import read_snapshot, write_snapshot
 
 COMMANDS = ["run", "restart", "sod-compare", "density", "compare", "ics", "ics synthetic", "ics glass", "thermo",
-            "thermo equilibrium", "bench", "bench density", "bench step", "bench scaling", "phase"]
+            "thermo equilibrium", "bench", "bench density", "bench step", "bench kinetic", "bench scaling", "phase"]
 
 
 def _cli(*args):

@@ -195,7 +195,7 @@ def test_parallel_slabs_give_the_same_tessellation(d, monkeypatch):
     box = np.array([1.0, 0.7, 1.3][:d])
     for name, x in _sets(d).items():
         split = delaunay(x * box, box, backend="bowyer-watson")
-        assert split.ext_simplices is None, name  # it was assembled from slabs
+        assert split._location is None, name  # it was assembled from slabs
         qh = delaunay(x * box, box, backend="qhull")
         assert np.array_equal(split.simplices, qh.simplices), name
         assert np.array_equal(split.images, qh.images), name

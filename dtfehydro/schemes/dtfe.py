@@ -27,7 +27,7 @@ import numpy as np
 from ..dtfe import contiguous_volumes
 from ..geometry import simplex_sums, volume_gradients, volume_rates
 from ..sph import DEFAULT_NEIGHBOURS
-from ..tessellation import delaunay
+from ..tessellation import Tessellator
 from . import IdealGas
 
 
@@ -62,24 +62,20 @@ class DTFEScheme(IdealGas):
     #: rate, and an unbounded q would need an unbounded time-step restriction
     max_compression = 2.0
 
-    def __init__(self, gamma, viscosity_C1=0.25, viscosity_C2=1.0, tessellation="auto"):
+    def __init__(self, gamma, viscosity_C1=0.25, viscosity_C2=1.0, tessellation="auto", retriangulation="kinetic"):
         super().__init__(gamma)
         self.C1 = float(viscosity_C1)
         self.C2 = float(viscosity_C2)
-        self.backend = tessellation  # one of tessellation.BACKENDS
-        self._margin_spacings = None  # ghost margin the last tessellation needed, in mean spacings
+        # one of tessellation.BACKENDS; "kinetic" updates the previous step's tessellation, "rebuild" does not
+        self.tessellator = Tessellator(tessellation, kinetic=retriangulation == "kinetic")
 
     def geometry(self, x, m, box):
         """Re-triangulate and compute volumes, gradients, W_i and the DTFE densities.
 
-        The ghost-margin guess follows what the previous step needed; the tessellation is returned in
-        canonical order, so the guess never changes the result.
+        The tessellation is the Delaunay tessellation of x in canonical order however it was obtained
+        (kinetic update or rebuild), so the method never changes the result.
         """
-        spacing = None if box is None else (float(np.prod(box)) / len(x)) ** (1.0 / x.shape[1])
-        guess = None if self._margin_spacings is None else self._margin_spacings * spacing
-        tess = delaunay(x, box, check=False, margin=guess, backend=self.backend)
-        if box is not None:  # next step's first guess: 15% above what this one needed
-            self._margin_spacings = 1.15 * tess.margin_needed / spacing
+        tess = self.tessellator(x, box)
         vol, grad = volume_gradients(tess.vertex_coordinates(x))
         W = contiguous_volumes(tess, x, volumes=vol)
         return DTFEGeometry(tess, vol, grad, W, (tess.dim + 1) * m / W)

@@ -1,0 +1,117 @@
+"""Kinetic re-triangulation (dtfehydro.kinetic): every update must equal a fresh Delaunay tessellation."""
+import numpy as np
+import pytest
+
+from dtfehydro.integrator import Integrator, State
+from dtfehydro.kinetic import KineticMesh
+from dtfehydro.schemes.dtfe import DTFEScheme
+from dtfehydro.tessellation import Tessellator, delaunay, perturbation
+
+BOX = np.array([1.0, 0.8, 1.2])
+
+
+def _smooth_velocity(x, rng, modes=24, kmax=4):
+    """A smooth random periodic velocity field: a few Fourier modes of the box."""
+    k = rng.integers(-kmax, kmax + 1, size=(modes, 3)) * (2 * np.pi / BOX)
+    amp = rng.standard_normal((modes, 3)) / modes**0.5
+    phase = rng.uniform(0, 2 * np.pi, modes)
+    return np.cos(x @ k.T + phase) @ amp
+
+
+def _assert_same(tess, ref):
+    assert np.array_equal(tess.simplices, ref.simplices)
+    assert np.array_equal(tess.images, ref.images)
+
+
+@pytest.mark.parametrize("relative", [0.0, 0.03])
+def test_updates_equal_fresh_tessellations(relative):
+    """Smooth flow (sub-spacing moves, particles wrapping across the box) plus, in the second case,
+    uncorrelated moves of 3% of the spacing that invert tetrahedra: every update equals delaunay()."""
+    rng = np.random.default_rng(3)
+    n = 3000
+    x = rng.random((n, 3)) * BOX
+    spacing = (np.prod(BOX) / n) ** (1 / 3)
+    v = _smooth_velocity(x, rng)
+    v *= 0.15 * spacing / np.abs(v).max()
+    tessellate = Tessellator()
+    tessellate(x, BOX)
+    work = {"flips": 0, "inverted": 0, "removed": 0}
+    for _ in range(6):
+        x = np.mod(x + v + relative * spacing * rng.standard_normal((n, 3)), BOX)
+        tess = tessellate(x, BOX)
+        assert tessellate.last["method"] == "kinetic", tessellate.last
+        for key in work:
+            work[key] += tessellate.last[key]
+        _assert_same(tess, delaunay(x, BOX))
+    assert tessellate.counts == {"kinetic": 6, "rebuilt": 1}
+    assert work["flips"] > 100
+    if relative:  # the removal / re-insertion path was exercised
+        assert work["inverted"] > 0 and work["removed"] > 0
+
+
+def test_uniform_translation_needs_no_flips():
+    """A rigid translation changes no tetrahedron, only the periodic images of those that cross the box."""
+    rng = np.random.default_rng(4)
+    x = rng.random((2000, 3)) * BOX
+    tessellate = Tessellator()
+    tessellate(x, BOX)
+    for _ in range(5):
+        x = np.mod(x + np.array([0.17, -0.05, 0.31]), BOX)
+        tess = tessellate(x, BOX)
+        assert tessellate.last["method"] == "kinetic" and tessellate.last["flips"] == 0
+        _assert_same(tess, delaunay(x, BOX))
+
+
+def test_large_moves_fall_back_to_a_rebuild():
+    """Moves of a whole spacing in random directions cannot be certified by flips: the tessellator
+    rebuilds, and the result is still the Delaunay tessellation."""
+    rng = np.random.default_rng(5)
+    n = 2000
+    x = rng.random((n, 3)) * BOX
+    spacing = (np.prod(BOX) / n) ** (1 / 3)
+    noise = perturbation(n, BOX)
+    mesh = KineticMesh.from_tessellation(delaunay(x, BOX), x, x + noise)
+    x2 = np.mod(x + spacing * rng.standard_normal((n, 3)), BOX)
+    assert mesh.update(x2, x2 + noise) is None
+    tessellate = Tessellator()
+    tessellate(x, BOX)
+    _assert_same(tessellate(x2, BOX), delaunay(x2, BOX))
+    assert tessellate.last["method"] == "rebuilt" and tessellate.counts["rebuilt"] == 2
+
+
+def test_only_periodic_3d_is_tracked():
+    rng = np.random.default_rng(6)
+    for x, box in ((rng.random((500, 2)), np.ones(2)), (rng.random((500, 3)), None)):
+        tessellate = Tessellator()
+        tessellate(x, box)
+        tessellate(x * 0.999, box)
+        assert tessellate.counts == {"kinetic": 0, "rebuilt": 2}
+
+
+def test_kinetic_and_rebuild_runs_are_bitwise_identical():
+    """Hydro steps with kinetic updates give bitwise the state of steps that rebuild every time."""
+    rng = np.random.default_rng(7)
+    n = 1500
+    x0 = rng.random((n, 3)) * BOX
+    v0 = _smooth_velocity(x0, rng)
+    states = []
+    for mode in ("kinetic", "rebuild"):
+        scheme = DTFEScheme(5.0 / 3.0, retriangulation=mode)
+        state = State(x0.copy(), v0.copy(), np.full(n, 1.0 / n), np.ones(n), np.arange(n, dtype=np.uint64), BOX)
+        integ = Integrator(scheme, cfl=0.3)
+        for _ in range(8):
+            integ.step(state, integ.timestep(state))
+        states.append(state)
+        counts = scheme.tessellator.counts
+        assert counts == ({"kinetic": 8, "rebuilt": 1} if mode == "kinetic" else {"kinetic": 0, "rebuilt": 9})
+    for field in ("x", "v", "u"):
+        assert np.array_equal(getattr(states[0], field), getattr(states[1], field)), field
+
+
+def test_bench_kinetic_compares_with_rebuilds():
+    from dtfehydro.bench import bench_kinetic
+
+    result = bench_kinetic(3000, steps=2)
+    summary = result["summary"]
+    assert summary["all equal to the rebuild"] and summary["kinetic updates / steps"] == "2/2"
+    assert all(r["flips"] > 0 and 0 < r["mean move [spacings]"] < 0.2 for r in result["steps"])
