@@ -319,7 +319,8 @@ def _plot_scaling(rows, path):
         n = np.array([r["n"] for r in sub])
         for key, style in (("DTFE density", "o-"), ("baseline density", "s--"), ("qhull triangulation", "^:"),
                            ("DTFE step", "D-"), ("SPH step", "v-")):
-            ax.loglog(n, 1e6 * np.array([r[key] for r in sub]) / n, style, label=key)
+            label = "DTFE step (kinetic re-triangulation in 3D)" if key == "DTFE step" else key
+            ax.loglog(n, 1e6 * np.array([r[key] for r in sub]) / n, style, label=label)
         ax.set_xticks(n, [f"{k // 1000}k" for k in n])
         ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
         ax.set_xlabel("N")
