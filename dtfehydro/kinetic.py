@@ -948,15 +948,15 @@ class KineticMesh:
         s = np.rint((self.x - x) / L).astype(np.int8)  # boxes each particle was wrapped by
         ntet = int(self.meta[0])
         _move(self.V, self.O, self.alive, ntet, s)
-        old = self.P - s * L  # the previous connectivity coordinates, in the current frame
-        self.x, self.P = x.copy(), perturbed
         self.created[:] = False
         inverted = np.empty(ntet, dtype=np.bool_)
         bad = np.empty((ntet, 4), dtype=np.bool_)
         _scan(perturbed, L, self.V, self.O, self.NB, self.alive, ntet, inverted, bad)
         self.stack = np.empty(max(8 * int(bad.sum()), ntet // 2) + 4096, dtype=np.int64)
         self.stats = {"inverted": int(inverted.sum())}
-        removed, hint, nst = self._remove(np.flatnonzero(inverted), old, perturbed - old)
+        old = self.P - s * L if self.stats["inverted"] else None  # previous coordinates, current frame
+        self.x, self.P = x.copy(), perturbed
+        removed, hint, nst = self._remove(np.flatnonzero(inverted), old)
         if removed is None:
             return None
         faces = np.flatnonzero(bad.ravel())
@@ -976,7 +976,7 @@ class KineticMesh:
             return None
         return self._canonical_output()
 
-    def _remove(self, inverted, old, disp):
+    def _remove(self, inverted, old):
         """Remove, at the old positions, one particle of every inverted tetrahedron (the one that moved
         most against the others), then of every refilled tetrahedron that inverts at the new positions.
         Returns (removed mask, hints, stack size), (None, None, 0) on failure."""
@@ -987,7 +987,7 @@ class KineticMesh:
             if not len(inverted):
                 return removed, hint, nst
             ids = self.V[inverted]
-            dv = disp[ids]
+            dv = self.P[ids] - old[ids]
             culprit = ids[np.arange(len(ids)), np.argmax(np.sum((dv - dv.mean(axis=1, keepdims=True))**2, axis=2), axis=1)]
             hot = np.zeros(self.n, dtype=np.bool_)
             hot[culprit] = True

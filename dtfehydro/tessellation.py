@@ -35,6 +35,7 @@ from scipy.spatial import Delaunay, QhullError
 
 from .bowyer_watson import morton_order, triangulate
 from .geometry import circumspheres, simplex_points, simplex_volumes, star_sum, star_sum_vectors, vertex_stars
+from .kinetic import KineticMesh
 from .validation import check_duplicates, check_positions
 
 PERTURBATION = 1e-8
@@ -274,6 +275,11 @@ def _canonical_order(orig_v, img_v, d):
     return (*_gather(np.ascontiguousarray(orig_v), np.ascontiguousarray(img_v), rows, within), rows)
 
 
+def _check_backend(backend):
+    if backend not in BACKENDS:
+        raise ValueError(f"unknown tessellation backend {backend!r}; choose one of {', '.join(BACKENDS)}")
+
+
 def delaunay(positions, box=None, *, margin=None, check=True, backend="auto"):
     """Delaunay tessellation of particles (N, D) in an open set (box=None) or a periodic box [0, box).
 
@@ -281,8 +287,7 @@ def delaunay(positions, box=None, *, margin=None, check=True, backend="auto"):
     to 1.1 times the largest circumradius found until the tessellation is verified. ``backend`` is one
     of :data:`BACKENDS`.
     """
-    if backend not in BACKENDS:
-        raise ValueError(f"unknown tessellation backend {backend!r}; choose one of {', '.join(BACKENDS)}")
+    _check_backend(backend)
     x, b = check_positions(positions, box)
     if check:
         check_duplicates(x)
@@ -365,11 +370,11 @@ class Tessellator:
     """
 
     def __init__(self, backend="auto", kinetic=True):
-        if backend not in BACKENDS:
-            raise ValueError(f"unknown tessellation backend {backend!r}; choose one of {', '.join(BACKENDS)}")
+        _check_backend(backend)
         self.backend = backend
         self.kinetic = bool(kinetic)
         self._mesh = None
+        self._noise = None
         self._margin_spacings = None  # ghost margin the last tessellation needed, in mean spacings
         self.counts = {"kinetic": 0, "rebuilt": 0}
         self.last = {}
@@ -377,26 +382,24 @@ class Tessellator:
     def __call__(self, x, box):
         n, d = x.shape
         spacing = None if box is None else (float(np.prod(box)) / n) ** (1.0 / d)
-        tess = None
         if self._mesh is not None and self._mesh.n == n:
             out = self._mesh.update(x, x + self._noise)
             self.last = {"method": "kinetic", **self._mesh.stats}
             if out is not None:
                 simp, images, rmax = out
-                margin = min(1.15 * rmax, float(np.min(box)))
-                tess = Tessellation(d, n, box, simp, images, x, margin, rmax)
                 self.counts["kinetic"] += 1
-            else:
-                self._mesh = None
-        if tess is None:
-            guess = None if self._margin_spacings is None else self._margin_spacings * spacing
-            tess = delaunay(x, box, check=False, margin=guess, backend=self.backend)
-            self.counts["rebuilt"] += 1
-            self.last = {"method": "rebuilt", "failed kinetic": self.last} if self.last else {"method": "rebuilt"}
-            if self.kinetic and box is not None and d == 3:
-                from .kinetic import KineticMesh  # noqa: PLC0415 (numba module compiled on first use only)
-                self._noise = perturbation(n, box)
-                self._mesh = KineticMesh.from_tessellation(tess, x, x + self._noise)
+                self._margin_spacings = 1.15 * rmax / spacing
+                return Tessellation(d, n, box, simp, images, x, min(1.15 * rmax, float(np.min(box))), rmax)
+            self.last = {"method": "rebuilt", "failed kinetic": self.last}
+        else:
+            self.last = {"method": "rebuilt"}
+        guess = None if self._margin_spacings is None else self._margin_spacings * spacing
+        tess = delaunay(x, box, check=False, margin=guess, backend=self.backend)
+        self.counts["rebuilt"] += 1
+        self._mesh = None
+        if self.kinetic and box is not None and d == 3:
+            self._noise = perturbation(n, box)
+            self._mesh = KineticMesh.from_tessellation(tess, x, x + self._noise)
         if box is not None:  # next rebuild's first guess: 15% above what this one needed
             self._margin_spacings = 1.15 * tess.margin_needed / spacing
         return tess

@@ -5,7 +5,7 @@ import pytest
 from dtfehydro.config import load_config
 from dtfehydro.geometry import volume_gradients
 from dtfehydro.ics.sod import sod_1d
-from dtfehydro.integrator import Integrator, State, conserved
+from dtfehydro.integrator import Integrator, State
 from dtfehydro.run import Simulation, read_statistics
 from dtfehydro.schemes.dtfe import DTFEScheme
 from dtfehydro.snapshot import read_snapshot
@@ -130,21 +130,10 @@ def test_continuous_energy_and_momentum_balance(d):
     assert np.abs(F.sum(axis=0)).max() <= 1e-14 * np.abs(F).sum()
 
 
-def test_energy_and_momentum_conserved_per_step():
-    """A 3D periodic run with shocks: energy and momentum conserved to round-off in every step."""
-    rng = np.random.default_rng(8)
-    n, d = 2000, 3
-    x = rng.random((n, d))
-    st = State(x, 0.5 * rng.standard_normal((n, d)), np.full(n, 1.0 / n), rng.uniform(0.5, 2.0, n),
-               np.arange(n, dtype=np.uint64), np.ones(d))
-    integ = Integrator(DTFEScheme(GAMMA, 0.5, 2.0), cfl=0.3)
-    c0 = conserved(st)
-    for _ in range(20):
-        integ.step(st, integ.timestep(st))
-        c = conserved(st)
-        # round-off of the large viscous work terms on collapsing sliver simplices: ~1e-12 after 20 steps
-        assert abs(c["total"] / c0["total"] - 1.0) < 1e-11
-        assert np.abs(c["momentum"] - c0["momentum"]).max() < 1e-14 * np.sqrt(2 * c0["kinetic"] * c0["mass"])
+def test_energy_and_momentum_conserved_per_step(shocked_box_run):
+    """A 3D periodic run with shocks: energy and momentum conserved to round-off in every step (energy:
+    round-off of the large viscous work terms on collapsing sliver simplices, ~1e-12 after 20 steps)."""
+    c0, c = shocked_box_run(DTFEScheme(GAMMA, 0.5, 2.0), 1e-11)
     assert c["internal"] > c0["internal"]  # the random flow has been shocked and heated
 
 

@@ -6,7 +6,6 @@ from dtfehydro.bench import bench_step
 from dtfehydro.config import load_config
 from dtfehydro.ics.generators import GENERATORS
 from dtfehydro.ics.glass import make_glass
-from dtfehydro.integrator import Integrator, State, conserved
 from dtfehydro.kernels import m4_gradient
 from dtfehydro.run import Simulation, make_scheme, read_statistics
 from dtfehydro.schemes.dtfe import DTFEScheme
@@ -81,19 +80,9 @@ def test_momentum_and_energy_balance(d, periodic, balsara):
     assert abs(np.sum(F * v) + heat.sum()) <= 1e-14 * np.sum(np.abs(F * v))
 
 
-def test_energy_and_momentum_conserved_per_step():
+def test_energy_and_momentum_conserved_per_step(shocked_box_run):
     """A 3D periodic run with shocks: energy and momentum conserved to round-off in every step."""
-    rng = np.random.default_rng(8)
-    n, d = 2000, 3
-    st = State(rng.random((n, d)), 0.5 * rng.standard_normal((n, d)), np.full(n, 1.0 / n), rng.uniform(0.5, 2.0, n),
-               np.arange(n, dtype=np.uint64), np.ones(d))
-    integ = Integrator(SPHScheme(GAMMA, balsara_switch=True), cfl=0.3)
-    c0 = conserved(st)
-    for _ in range(20):
-        integ.step(st, integ.timestep(st))
-        c = conserved(st)
-        assert abs(c["total"] / c0["total"] - 1.0) < 1e-14
-        assert np.abs(c["momentum"] - c0["momentum"]).max() < 1e-14 * np.sqrt(2 * c0["kinetic"] * c0["mass"])
+    c0, c = shocked_box_run(SPHScheme(GAMMA, balsara_switch=True), 1e-14)
     assert c["internal"] > 1.03 * c0["internal"]  # the random flow has been shocked and heated
 
 
