@@ -64,6 +64,18 @@ def simplex_volumes(vx):
 
 
 @njit(cache=True, parallel=True)
+def signed_volumes(vx):
+    """Signed volumes det(E)/D! of simplices with vertex coordinates vx (M, D+1, D)."""
+    m, k, d = vx.shape
+    out = np.empty(m)
+    fact = 1.0 if d == 1 else (2.0 if d == 2 else 6.0)
+    for s in prange(m):
+        cof = np.empty((k, d))
+        out[s] = _cofactors(vx[s], cof) / fact
+    return out
+
+
+@njit(cache=True, parallel=True)
 def volume_gradients(vx):
     """Volumes V_m and gradients dV_m/dx_k of the unsigned volume for every vertex k.
 
