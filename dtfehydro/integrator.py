@@ -1,9 +1,12 @@
 """Kick-drift-kick leapfrog with a global adaptive time step, for any hydro scheme.
 
 A scheme (:class:`~dtfehydro.schemes.base.HydroScheme`) provides ``geometry(x, m, box)`` (re-triangulation
-or neighbour search, densities, lengths), ``forces(geo, u, v) -> (F, terms)``,
-``internal_energy_rate(geo, terms, v) -> m du/dt`` (adiabatic and viscous) and ``signal_speed(geo, u, v)``.
-The integrator never looks inside them.
+or neighbour search, densities, lengths), ``forces(geo, u, v, aux) -> (F, terms)``,
+``internal_energy_rate(geo, terms, v) -> m du/dt`` (adiabatic, viscous, conductive) and
+``signal_speed(geo, u, v)``, and two hooks: ``update_auxiliary`` evolves the scheme's per-particle fields
+(viscosity and conduction switches, kept in ``State.aux``) once at the start of each step, and
+``topology_changed`` may remap u where the tessellation changed during the drift. The integrator never
+looks inside them.
 
 Each half kick updates v with F and then u with the energy equation evaluated at the time-centred velocity
 (v_old + v_new)/2 (the "compatible" energy update of Caramana et al. 1998; docs/integration.md). For the
@@ -15,7 +18,7 @@ Radiative cooling and heating (``thermal``) are operator-split around the hydro 
 step at fixed density before the first kick and half after the second. The radiated and injected
 energies are accumulated in the state, so E_total + radiated - injected stays constant.
 """
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -40,6 +43,8 @@ class State:
     step: int = 0
     radiated: float = 0.0   # energy radiated so far (code units)
     injected: float = 0.0   # energy injected by heating (and the temperature floor) so far
+    aux: dict = field(default_factory=dict)  # per-particle fields the scheme evolves (its switches)
+    dt_previous: float = 0.0  # the last step's dt (0 before the first step)
 
 
 def conserved(state):
@@ -76,25 +81,38 @@ class Integrator:
         self.dt_max = float(dt_max)
         self._geo = None
         self._geo_key = None
+        self._aux_key = None
 
     def geometry(self, state):
-        key = (state.step, state.t)
+        key = (id(state), state.step, state.t)
         if self._geo is None or self._geo_key != key:
             self._geo = self.scheme.geometry(state.x, state.m, state.box)
             self._geo_key = key
         return self._geo
 
+    def prepare(self, state):
+        """The geometry at the state's positions and the scheme's per-particle fields evolved to the state's
+        time, once per step (before the time step is chosen, so the signal speeds see the current switches)."""
+        geo = self.geometry(state)
+        if self._aux_key != (id(state), state.step, state.t):
+            for name, initial in self.scheme.auxiliary_fields().items():  # fields a new state does not hold yet
+                if name not in state.aux:
+                    state.aux[name] = np.full(len(state.m), float(initial))
+            self.scheme.update_auxiliary(geo, state.u, state.v, state.aux, state.dt_previous)
+            self._aux_key = (id(state), state.step, state.t)
+        return geo
+
     def timestep(self, state):
         """CFL condition dt = C min_i l_i / v_sig,i, limited by dt_max."""
-        geo = self.geometry(state)
-        vsig = self.scheme.signal_speed(geo, state.u, state.v)
+        geo = self.prepare(state)
+        vsig = self.scheme.signal_speed(geo, state.u, state.v, state.aux)
         with np.errstate(divide="ignore"):
             dt = self.cfl * float(np.min(geo.lengths / vsig))
         return min(dt, self.dt_max)
 
-    def _kick(self, geo, u, v, m, half_dt, v_visc):
+    def _kick(self, geo, u, v, m, half_dt, v_visc, aux):
         """Half kick: v and u over half_dt (viscosity from the velocities v_visc), with the forces."""
-        F, terms = self.scheme.forces(geo, u, v_visc)
+        F, terms = self.scheme.forces(geo, u, v_visc, aux)
         v_new = v + F * (half_dt / m)[:, None]
         du = self.scheme.internal_energy_rate(geo, terms, 0.5 * (v + v_new)) * (half_dt / m)
         return v_new, u + du, F
@@ -116,20 +134,21 @@ class Integrator:
             raise TimeStepError(f"time step {dt:.3e} fell below dt_min = {self.dt_min:.3e} at t = {state.t:.6g}")
         half_dt = 0.5 * dt
         m = state.m
-        geo = self.geometry(state)
+        geo = self.prepare(state)
         self._cool(state, geo, half_dt)
-        v1, u1, F = self._kick(geo, state.u, state.v, m, half_dt, state.v)
-        x = state.x + v1 * dt
-        if state.box is not None:
-            x = wrap(x, state.box)
+        v1, u1, F = self._kick(geo, state.u, state.v, m, half_dt, state.v, state.aux)
+        moved = state.x + v1 * dt
+        x = moved if state.box is None else wrap(moved, state.box)
         geo2 = self.scheme.geometry(x, m, state.box)
+        u1 = self.scheme.topology_changed(geo, geo2, state.x, moved, m, u1, state.aux)
         v_pred = v1 + F * (half_dt / m)[:, None]
-        v2, u2, _ = self._kick(geo2, u1, v1, m, half_dt, v_pred)
+        v2, u2, _ = self._kick(geo2, u1, v1, m, half_dt, v_pred, state.aux)
         state.x, state.v, state.u = x, v2, u2
         self._cool(state, geo2, half_dt)
         state.t = state.t + dt if t_new is None else float(t_new)
+        state.dt_previous = float(dt)
         state.step += 1
-        self._geo, self._geo_key = geo2, (state.step, state.t)
+        self._geo, self._geo_key = geo2, (id(state), state.step, state.t)
         bad = ~(np.isfinite(state.u).all() and np.isfinite(state.v).all())
         if bad:
             raise FloatingPointError(f"NaN or inf in the particle state after step {state.step} (t = {state.t:.6g})")

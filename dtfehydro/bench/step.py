@@ -27,7 +27,7 @@ class _TimedScheme:
     """A hydro scheme whose calls add up their wall time per stage (the integrator sees no difference)."""
 
     STAGES = {"geometry": "geometry", "forces": "forces", "internal_energy_rate": "energy equation",
-              "signal_speed": "time step"}
+              "signal_speed": "time step", "update_auxiliary": "switches", "topology_changed": "remap"}
 
     def __init__(self, scheme):
         self.scheme = scheme
@@ -37,14 +37,24 @@ class _TimedScheme:
     def geometry(self, x, m, box):
         return self.timer("geometry", self.scheme.geometry, x, m, box)
 
-    def forces(self, geo, u, v):
-        return self.timer("forces", self.scheme.forces, geo, u, v)
+    def forces(self, geo, u, v, aux=None):
+        return self.timer("forces", self.scheme.forces, geo, u, v, aux)
 
     def internal_energy_rate(self, geo, terms, v):
         return self.timer("internal_energy_rate", self.scheme.internal_energy_rate, geo, terms, v)
 
-    def signal_speed(self, geo, u, v):
-        return self.timer("signal_speed", self.scheme.signal_speed, geo, u, v)
+    def signal_speed(self, geo, u, v, aux=None):
+        return self.timer("signal_speed", self.scheme.signal_speed, geo, u, v, aux)
+
+    def auxiliary_fields(self):
+        return self.scheme.auxiliary_fields()
+
+    def update_auxiliary(self, geo, u, v, aux, dt_previous):
+        return self.timer("update_auxiliary", self.scheme.update_auxiliary, geo, u, v, aux, dt_previous)
+
+    def topology_changed(self, geo_old, geo_new, x_old, x_moved, m, u, aux=None):
+        return self.timer("topology_changed", self.scheme.topology_changed, geo_old, geo_new, x_old, x_moved, m, u,
+                          aux)
 
 
 def _other_stages(state):

@@ -55,6 +55,8 @@ EXTRA_SCALINGS: dict[str, tuple[int, int, int]] = {
     "Velocity": (0, 0, 1),
     "Acceleration": (-1, 0, 2),
     "Volume": (3, 0, 0),
+    "VelocityDivergencePrevious": (-1, 0, 1),
+    "VolumeOffset": (3, 0, 0),
 }
 
 _HEADER_KEYS = {

@@ -8,9 +8,10 @@ from ..parameters import Key
 from ..units import GAMMA_ATOMIC
 from .dtfe import DTFEScheme
 from .sph import SPHScheme
+from .vph import VPHScheme
 
 #: The registered schemes by config name.
-SCHEMES = {scheme.name: scheme for scheme in (DTFEScheme, SPHScheme)}
+SCHEMES = {scheme.name: scheme for scheme in (DTFEScheme, SPHScheme, VPHScheme)}
 
 
 def _gamma(v):

@@ -21,8 +21,10 @@ class ForceTerms(NamedTuple):
     """What :meth:`HydroScheme.forces` hands to :meth:`HydroScheme.internal_energy_rate`, so that the energy
     equation uses exactly the terms of the momentum equation (and the pair conserves energy)."""
 
-    pressure: np.ndarray   #: pressure term per particle (DTFE: P_i; SPH: P_i / rho_i^2)
-    viscosity: np.ndarray  #: artificial-viscosity term (DTFE: q_m per simplex; SPH: Pi_ij per pair)
+    pressure: np.ndarray   #: pressure term per particle (DTFE, VPH: P_i; SPH: P_i / rho_i^2)
+    viscosity: np.ndarray  #: artificial-viscosity term (DTFE: q_m per simplex; VPH: q per face; SPH: Pi_ij)
+    heating: np.ndarray | None = None  #: velocity-independent m_i du_i/dt (artificial conduction), or None
+    shape: object = None   #: the regularisation's frozen weights and faces (docs/noise.md §3), or None
 
 
 class HydroScheme(ABC):
@@ -72,7 +74,7 @@ class HydroScheme(ABC):
         """
 
     @abstractmethod
-    def forces(self, geo, u, v):
+    def forces(self, geo, u, v, aux=None):
         """Forces m_i dv_i/dt on the particles.
 
         Parameters
@@ -83,6 +85,8 @@ class HydroScheme(ABC):
             Specific internal energies.
         v : ndarray (N, D)
             Velocities for the viscosity.
+        aux : dict, optional
+            The per-particle fields of :meth:`auxiliary_fields` (``State.aux``); None or empty for none.
 
         Returns
         -------
@@ -112,7 +116,7 @@ class HydroScheme(ABC):
         """
 
     @abstractmethod
-    def signal_speed(self, geo, u, v):
+    def signal_speed(self, geo, u, v, aux=None):
         """Per-particle signal speed v_sig,i of the time-step criterion dt = C min_i l_i / v_sig,i.
 
         Parameters
@@ -123,6 +127,9 @@ class HydroScheme(ABC):
             Specific internal energies.
         v : ndarray (N, D)
             Velocities.
+        aux : dict, optional
+            The per-particle fields of :meth:`auxiliary_fields` (a switched viscosity needs a shorter step only
+            where it is on).
 
         Returns
         -------
@@ -146,6 +153,45 @@ class HydroScheme(ABC):
         ndarray (N,)
             H per particle.
         """
+
+    def auxiliary_fields(self):
+        """Per-particle fields the scheme evolves from step to step, ``{snapshot dataset name: initial value}``
+        (written to snapshots and checkpoints, so restarts continue them exactly). None by default.
+
+        Returns
+        -------
+        dict
+        """
+        return {}
+
+    def update_auxiliary(self, geo, u, v, aux, dt_previous):
+        """Evolve the fields of :meth:`auxiliary_fields` in place, once at the start of every step.
+
+        Parameters
+        ----------
+        geo : geometry
+            From :meth:`geometry` at the step's start.
+        u : ndarray (N,)
+            Specific internal energies.
+        v : ndarray (N, D)
+            Velocities.
+        aux : dict
+            The fields, updated in place.
+        dt_previous : float
+            The previous step's dt (0 before the first step).
+        """
+
+    def topology_changed(self, geo_old, geo_new, x_old, x_moved, m, u, aux=None):
+        """u after the drift from ``x_old`` (geometry ``geo_old``) to ``x_moved`` (unwrapped; ``geo_new`` at the
+        wrapped positions): a scheme whose volumes jump when its tessellation changes may remap u there.
+        Unchanged by default.
+
+        Returns
+        -------
+        ndarray (N,)
+            The specific internal energies to continue with.
+        """
+        return u
 
     def pressure(self, geo, u):
         """Pressure P_i = (gamma - 1) rho_i u_i at the scheme's densities.

@@ -19,6 +19,11 @@ The time step uses the well-conditioned compression rate of each particle's cont
 
 It vanishes for uniform expansion (div > 0) and rigid motion (dV_m/dt = 0), and its heating
 -q_m dV_m/dt/(D+1) is never negative.
+
+Noise control (docs/noise.md), each behind its own ``Hydro`` key and off by default: the shock switch
+multiplies q_m by the mean switch of the simplex's vertices; conduction and the centroidal regularisation
+work on the Voronoi faces of the same tessellation; ``flip_remap`` keeps (a fraction of) each particle's
+pressure where a re-triangulation changes its star volume W_i (:meth:`DTFEScheme.topology_changed`).
 """
 from dataclasses import dataclass
 
@@ -26,11 +31,16 @@ import numpy as np
 
 from ..estimators.dtfe import contiguous_volumes
 from ..estimators.kernels import neighbour_number
-from ..mesh.simplices import simplex_sums, volume_gradients, volume_rates
-from ..mesh.tessellation import BACKENDS
+from ..mesh.simplices import signed_volumes, simplex_sums, volume_gradients, volume_rates
 from ..mesh.tessellator import Tessellator
+from ..mesh.voronoi import VoronoiFaces
 from ..parameters import Key, non_negative
 from .base import ForceTerms, HydroScheme
+from .keys import FLIP_REMAP_KEYS, NOISE_KEYS, SHOCK_SWITCH_KEYS, TESSELLATION_KEYS
+from .noise import NoiseControl
+
+#: Snapshot name of the volume offsets of ``flip_relaxation``.
+VOLUME_OFFSET = "VolumeOffset"
 
 
 @dataclass
@@ -42,6 +52,8 @@ class DTFEGeometry:
     gradients: np.ndarray   # dV_m/dx_k (M, D+1, D)
     W: np.ndarray           # contiguous Voronoi volumes W_i (N,)
     density: np.ndarray     # rho_i (N,)
+    faces: VoronoiFaces | None = None  # the Voronoi faces, when conduction or regularisation need them
+    mass: np.ndarray | None = None     # m_i (N,), for densities with a volume offset
 
     @property
     def n_elements(self):
@@ -69,28 +81,35 @@ class DTFEScheme(HydroScheme):
     retriangulation : str
         ``"kinetic"``: update the previous step's tessellation (periodic 3D boxes, same result);
         ``"rebuild"``: build a new one every step.
+    viscosity_switch, viscosity_switch_min, viscosity_switch_decay, conduction, conduction_switch, regularisation
+        The noise control of :class:`~dtfehydro.schemes.noise.NoiseControl`.
+    flip_remap : float
+        Fraction of the pressure kept at topology changes (:meth:`topology_changed`).
     """
 
     name = "dtfe"
     parameters = {
-        "tessellation": Key(str, "auto", choices=BACKENDS,
-                            doc="DTFE: Delaunay backend (auto: bowyer-watson for periodic boxes, qhull for open)"),
-        "retriangulation": Key(str, "kinetic", choices=("kinetic", "rebuild"),
-                               doc="DTFE: update the previous step's tessellation by flips (kinetic; periodic "
-                                   "3D boxes, same result) or build a new one every step (rebuild)"),
-        "viscosity_C1": Key(float, 0.25, non_negative, doc="linear (Landshoff) viscosity coefficient"),
-        "viscosity_C2": Key(float, 1.0, non_negative, doc="quadratic (von Neumann-Richtmyer) coefficient"),
+        **TESSELLATION_KEYS,
+        "viscosity_C1": Key(float, 0.25, non_negative, doc="DTFE: linear (Landshoff) viscosity coefficient"),
+        "viscosity_C2": Key(float, 1.0, non_negative, doc="DTFE: quadratic (von Neumann-Richtmyer) coefficient"),
+        **SHOCK_SWITCH_KEYS, **NOISE_KEYS, **FLIP_REMAP_KEYS,
     }
 
     #: cap on the compression speed l_m |div v|_m in units of c_m: a sliver about to flip has an unbounded
     #: rate, and an unbounded q would need an unbounded time-step restriction
     max_compression = 2.0
 
-    def __init__(self, gamma, viscosity_C1=0.25, viscosity_C2=1.0, tessellation="auto", retriangulation="kinetic"):
+    def __init__(self, gamma, viscosity_C1=0.25, viscosity_C2=1.0, tessellation="auto", retriangulation="kinetic",
+                 viscosity_switch=None, viscosity_switch_min=0.05, viscosity_switch_decay=0.1, conduction=0.5,
+                 conduction_switch=True, regularisation=0.0, flip_remap=0.0, flip_relaxation=30.0):
         super().__init__(gamma)
         self.C1 = float(viscosity_C1)
         self.C2 = float(viscosity_C2)
         self.tessellator = Tessellator(tessellation, kinetic=retriangulation == "kinetic")
+        self.noise = NoiseControl(bool(viscosity_switch), viscosity_switch_min, viscosity_switch_decay, conduction,
+                                  conduction_switch, regularisation)
+        self.flip_remap = float(flip_remap)
+        self.flip_relaxation = float(flip_relaxation)
 
     def geometry(self, x, m, box):
         """Re-triangulate and compute volumes, gradients, W_i and the DTFE densities.
@@ -101,7 +120,8 @@ class DTFEScheme(HydroScheme):
         tess = self.tessellator(x, box)
         vol, grad = volume_gradients(tess.vertex_coordinates(x))
         W = contiguous_volumes(tess, x, volumes=vol)
-        return DTFEGeometry(tess, vol, grad, W, (tess.dim + 1) * m / W)
+        faces = VoronoiFaces.of(tess, x, moments=self.noise.kappa > 0.0) if self.noise.needs_faces else None
+        return DTFEGeometry(tess, vol, grad, W, (tess.dim + 1) * m / W, faces, m)
 
     def volume_rates(self, geo, v):
         """dV_m/dt for velocities v (docs/dtfe.md §3)."""
@@ -111,7 +131,78 @@ class DTFEScheme(HydroScheme):
         """(div v)_i = (dW_i/dt) / W_i, the compression rate of each particle's contiguous Voronoi cell."""
         return geo.tess.star_sum(rate) / geo.W
 
-    def viscous_pressure(self, geo, u, v):
+    def velocity_divergence(self, geo, v):
+        """(div v)_i of the contiguous Voronoi cells, the indicator of the shock switch."""
+        return self.vertex_divergence(geo, self.volume_rates(geo, v))
+
+    def auxiliary_fields(self):
+        """The switches' fields (docs/noise.md §1-2) and the volume offsets of ``flip_relaxation`` (§4)."""
+        return {**self.noise.fields(), **({VOLUME_OFFSET: 0.0} if self.flip_relaxation > 0.0 else {})}
+
+    def update_auxiliary(self, geo, u, v, aux, dt_previous):
+        """Evolve the switches and relax the volume offsets at the start of a step."""
+        c = self.sound_speed(geo, u)
+        self.noise.update(self.velocity_divergence(geo, v), geo, geo.faces, c, u, aux, dt_previous)
+        if self.flip_relaxation > 0.0:
+            delta = aux[VOLUME_OFFSET]
+            change = delta * np.expm1(-dt_previous * c / (self.flip_relaxation * geo.lengths))
+            # the offsets sum to zero; what the unequal rates leave over is shared in proportion to W_i
+            aux[VOLUME_OFFSET] = delta + change - geo.W * (float(np.sum(change)) / float(np.sum(geo.W)))
+            self._offset_density(geo, aux)
+
+    def _offset_density(self, geo, aux):
+        """rho_i = (D+1) m_i / (W_i + (D+1) delta_i): the density with the particle's volume offset, the offset
+        kept within [-1/2, 1] W_i/(D+1) (so the volume stays between half and twice W_i/(D+1)); what the bound
+        removes is shared in proportion to W_i, keeping sum_i delta_i = 0."""
+        d1 = geo.tess.dim + 1
+        delta = aux[VOLUME_OFFSET]
+        bounded = np.clip(delta, -0.5 * geo.W / d1, geo.W / d1)
+        aux[VOLUME_OFFSET] = bounded + geo.W * (float(np.sum(delta - bounded)) / float(np.sum(geo.W)))
+        geo.density = d1 * geo.mass / (geo.W + d1 * aux[VOLUME_OFFSET])
+
+    def _old_star_volumes(self, geo_old, x_old, x_moved):
+        """W'_i: the star volumes of the old simplices at the moved positions (signed, relative to their
+        orientation before the drift, so they are defined however the particles moved)."""
+        tess = geo_old.tess
+        orientation = np.sign(signed_volumes(tess.vertex_coordinates(x_old)))
+        return tess.star_sum(signed_volumes(tess.vertex_coordinates(x_moved)) * orientation)
+
+    def topology_changed(self, geo_old, geo_new, x_old, x_moved, m, u, aux=None):
+        """Pressure-keeping remap of u where the drift changed the tessellation (docs/noise.md §4).
+
+        W'_i, the star volume of the old simplices at the moved positions (signed, so it is defined however
+        they moved), differs from the new W_i only where the topology changed. There u_i becomes
+        u_i (W_i / W'_i)^beta (1 + eps): beta = 1 keeps P_i, beta = 0 (off) keeps u_i; the common factor eps
+        over the changed particles keeps the total internal energy exact (it is second order in the
+        pressure's curvature, since both tessellations integrate a linear field exactly). In violent flows a
+        step can change W_i by large factors; the remap factor is bounded to [1/2, 2].
+
+        With ``flip_relaxation`` the jump W_i - W'_i goes instead into the particle's volume offset delta_i,
+        rho_i = (D+1) m_i / (W_i + (D+1) delta_i), so the density and the pressure stay continuous; the offset
+        relaxes at the rate c_i / (tau l_i) (:meth:`update_auxiliary`) at fixed u, the sum of the changes shared
+        back in proportion to W_i. Both changes keep the total energy, and sum_i delta_i = 0 (a flip moves volume
+        between particles), so sum_i m_i/rho_i = V.
+        """
+        if self.flip_remap == 0.0 and self.flip_relaxation == 0.0:
+            return u
+        W_old = self._old_star_volumes(geo_old, x_old, x_moved)
+        if self.flip_relaxation > 0.0:  # the offset takes the jump: W + (D+1) delta stays continuous
+            aux[VOLUME_OFFSET] = aux[VOLUME_OFFSET] - (geo_new.W - W_old) / (geo_new.tess.dim + 1)
+            self._offset_density(geo_new, aux)
+        if self.flip_remap == 0.0:
+            return u
+        ratio = geo_new.W / W_old
+        changed = np.abs(ratio - 1.0) > 1e-10
+        if not changed.any():
+            return u
+        scaled = u[changed] * np.clip(ratio[changed] ** self.flip_remap, 0.5, 2.0)
+        e = m[changed]
+        eps = float(np.sum(e * u[changed])) / float(np.sum(e * scaled)) - 1.0
+        out = u.copy()
+        out[changed] = scaled * (1.0 + eps)
+        return out
+
+    def viscous_pressure(self, geo, u, v, switch=None):
         """q_m >= 0 on compressing simplices (von Neumann-Richtmyer + linear term), zero elsewhere.
 
         Built from the simplex's own exact divergence (div v)_m = (dV_m/dt) / V_m and l_m = V_m^(1/D)
@@ -125,18 +216,21 @@ class DTFEScheme(HydroScheme):
         c_m = simplex_sums(self.sound_speed(geo, u), simp) / (d + 1)
         comp = np.clip(vol ** (1.0 / d) * div, -self.max_compression * c_m, 0.0)
         rho_m = simplex_sums(geo.density, simp) / (d + 1)
-        return rho_m * (self.C2 * comp**2 - self.C1 * c_m * comp)
+        q = rho_m * (self.C2 * comp**2 - self.C1 * c_m * comp)
+        return q if switch is None else q * (simplex_sums(switch, simp) / (d + 1))
 
-    def forces(self, geo, u, v):
+    def forces(self, geo, u, v, aux=None):
         """F_i = m_i dv_i/dt (Eq. 9 with viscosity); returns (F, ForceTerms(P_i, q_m)), what the energy
         equation needs so that the pair conserves energy exactly (docs/dtfe.md §4)."""
         d = geo.tess.dim
         simp = geo.tess.simplices
         P = self.pressure(geo, u)
-        q = self.viscous_pressure(geo, u, v)
+        q = self.viscous_pressure(geo, u, v, self.noise.viscosity_factors(aux, len(u)) if self.noise.shock else None)
         PT = simplex_sums(P, simp) + (d + 1) * q
         F = geo.tess.star_sum_vectors(PT / (d + 1), geo.gradients)
-        return F, ForceTerms(P, q)
+        extra_F, heating, shape = self.noise.terms(geo, geo.faces, u, P, v, aux) if self.noise.needs_faces \
+            else (None, None, None)
+        return (F if extra_F is None else F + extra_F), ForceTerms(P, q, heating, shape)
 
     def internal_energy_rate(self, geo, terms, v):
         """m_i du_i/dt = -1/(D+1) sum_{m∋i} (P_i + q_m) dV_m/dt, evaluated with velocities v."""
@@ -144,7 +238,8 @@ class DTFEScheme(HydroScheme):
         rate = self.volume_rates(geo, v)
         A = geo.tess.star_sum(rate)
         Q = geo.tess.star_sum(q * rate)
-        return -(P * A + Q) / (geo.tess.dim + 1)
+        out = -(P * A + Q) / (geo.tess.dim + 1)
+        return out if geo.faces is None else self.noise.energy_rate(geo.faces, terms, v, out)
 
     def support_radius(self, geo, m):
         """Radius H of a sphere holding the default SPH neighbour number at the DTFE density: the
@@ -156,7 +251,13 @@ class DTFEScheme(HydroScheme):
             return (3.0 * vol / (4.0 * np.pi)) ** (1.0 / 3.0)
         return np.sqrt(vol / np.pi) if d == 2 else 0.5 * vol
 
-    def signal_speed(self, geo, u, v):
-        """Per-particle signal speed: c_i (1 + C1) + 2 C2 l_i max(0, -(div v)_i) (docs/viscosity.md §2)."""
+    def signal_speed(self, geo, u, v, aux=None):
+        """Per-particle signal speed: c_i (1 + C1) + 2 C2 l_i max(0, -(div v)_i) (docs/viscosity.md §2), at least
+        the conduction's stability limit (docs/noise.md §2)."""
         div = self.vertex_divergence(geo, self.volume_rates(geo, v))
-        return self.sound_speed(geo, u) * (1.0 + self.C1) + 2.0 * self.C2 * geo.lengths * np.maximum(-div, 0.0)
+        c = self.sound_speed(geo, u)
+        vsig = c * (1.0 + self.C1) + 2.0 * self.C2 * geo.lengths * np.maximum(-div, 0.0)
+        if geo.faces is None:
+            return vsig
+        return self.noise.signal_speed(geo, geo.faces, self.pressure(geo, u), v,
+                                       geo.density * geo.W / (geo.tess.dim + 1), vsig)

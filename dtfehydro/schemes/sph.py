@@ -28,8 +28,10 @@ from numba import njit, prange
 
 from ..estimators.kernels import m4_dwdr, neighbour_number
 from ..estimators.sph import hk89_density
-from ..parameters import Key, non_negative, positive
+from ..parameters import Key, positive
 from .base import ForceTerms, HydroScheme
+from .keys import MONAGHAN_KEYS, SHOCK_SWITCH_KEYS
+from .switches import VISCOSITY_SWITCH, ShockSwitch
 
 #: eps in the denominator of mu_ij (Monaghan 1992; Fi's epssph), keeps mu finite as r_ij -> 0.
 VISCOSITY_EPS = 0.01
@@ -260,19 +262,21 @@ class SPHScheme(HydroScheme):
 
     name = "sph"
     parameters = {
-        "viscosity_alpha": Key(float, 1.0, non_negative, doc="SPH: linear Monaghan viscosity coefficient alpha"),
-        "viscosity_beta": Key(float, 2.0, non_negative, doc="SPH: quadratic Monaghan viscosity coefficient beta"),
+        **MONAGHAN_KEYS,
         "balsara_switch": Key(bool, False, doc="SPH: multiply the viscosity by the Balsara (1995) switch"),
         "n_neighbours": Key(int, None, positive, doc="SPH: neighbours inside 2h, counting the particle itself "
                                                      "(default 40/14/5 in 3D/2D/1D)"),
+        **SHOCK_SWITCH_KEYS,
     }
 
-    def __init__(self, gamma, viscosity_alpha=1.0, viscosity_beta=2.0, balsara_switch=False, n_neighbours=None):
+    def __init__(self, gamma, viscosity_alpha=1.0, viscosity_beta=2.0, balsara_switch=False, n_neighbours=None,
+                 viscosity_switch=None, viscosity_switch_min=0.05, viscosity_switch_decay=0.1):
         super().__init__(gamma)
         self.alpha = float(viscosity_alpha)
         self.beta = float(viscosity_beta)
         self.balsara_switch = bool(balsara_switch)
         self.n_neighbours = n_neighbours
+        self.shock = ShockSwitch(viscosity_switch_min, viscosity_switch_decay) if viscosity_switch else None  # None: off
 
     def geometry(self, x, m, box):
         """HK89 densities, smoothing lengths and the pair list (r_ij < 2 max(h_i, h_j), each pair once).
@@ -296,12 +300,26 @@ class SPHScheme(HydroScheme):
         return _run(_radial_velocities, geo.n_elements, np.ascontiguousarray(v, dtype=np.float64), geo.separation,
                     geo.pair_i, geo.pair_j)
 
+    def velocity_divergence(self, geo, v):
+        """The SPH estimate div v_i = -(1/rho_i) sum_j m_j v_ij.grad_i W̄_ij."""
+        m = geo.mass
+        proj = geo.kernel_slope * self.radial_velocities(geo, v)
+        return -_pair_sum(geo, m[geo.pair_j] * proj, m[geo.pair_i] * proj) / geo.density
+
+    def auxiliary_fields(self):
+        """The shock switch's fields, if it is on (docs/noise.md §1)."""
+        return {} if self.shock is None else self.shock.fields()
+
+    def update_auxiliary(self, geo, u, v, aux, dt_previous):
+        """Evolve the shock switch at the start of a step (smoothing lengths h_i as the particle sizes)."""
+        if self.shock is not None:
+            self.shock.update(aux, self.velocity_divergence(geo, v), geo.h, self.sound_speed(geo, u), dt_previous)
+
     def balsara_factors(self, geo, u, v):
         """Balsara (1995) f_i = |div v|_i / (|div v|_i + |curl v|_i + 1e-4 c_i/h_i), with the SPH estimates
         div v_i = -(1/rho_i) sum_j m_j v_ij.grad_i W̄_ij and curl v_i = (1/rho_i) sum_j m_j v_ij x grad_i W̄_ij."""
         m, i, j = geo.mass, geo.pair_i, geo.pair_j
-        proj = geo.kernel_slope * self.radial_velocities(geo, v)
-        div = -_pair_sum(geo, m[j] * proj, m[i] * proj) / geo.density
+        div = self.velocity_divergence(geo, v)
         curl_pairs = _run(_pair_curls, geo.n_elements, np.ascontiguousarray(v, dtype=np.float64), geo.separation,
                           geo.kernel_slope, i, j)
         curl = np.zeros(len(m))
@@ -311,18 +329,21 @@ class SPHScheme(HydroScheme):
         denom = np.abs(div) + curl + BALSARA_EPS * self.sound_speed(geo, u) / geo.h
         return np.divide(np.abs(div), denom, out=np.zeros_like(div), where=denom > 0.0)
 
-    def viscosity(self, geo, u, v):
-        """Monaghan (1992) Pi_ij >= 0 per pair, zero for receding pairs (times the Balsara switch if on)."""
+    def viscosity(self, geo, u, v, aux=None):
+        """Monaghan (1992) Pi_ij >= 0 per pair, zero for receding pairs (times the Balsara and shock switches
+        if on)."""
         switch = self.balsara_factors(geo, u, v) if self.balsara_switch else np.ones(len(geo.mass))
+        if self.shock is not None:
+            switch = switch * (aux[VISCOSITY_SWITCH] if aux and VISCOSITY_SWITCH in aux else self.shock.minimum)
         return _run(_monaghan_viscosity, geo.n_elements, self.radial_velocities(geo, v), geo.distance, geo.pair_i,
                     geo.pair_j, geo.density, self.sound_speed(geo, u), geo.h, switch, self.alpha, self.beta,
                     VISCOSITY_EPS)
 
-    def forces(self, geo, u, v):
+    def forces(self, geo, u, v, aux=None):
         """F_i = m_i dv_i/dt (HK89 momentum equation with Pi_ij); returns (F, ForceTerms(P_i/rho_i^2, Pi_ij))
         so that the energy equation uses the same pair terms."""
         p_over_rho2 = self.pressure(geo, u) / geo.density**2
-        visc = self.viscosity(geo, u, v)
+        visc = self.viscosity(geo, u, v, aux)
         f = _run(_pair_forces, geo.n_elements, geo.separation, geo.kernel_slope, geo.pair_i, geo.pair_j, geo.mass,
                  p_over_rho2, visc)
         return _pair_sum(geo, f, -f), ForceTerms(p_over_rho2, visc)
@@ -338,7 +359,7 @@ class SPHScheme(HydroScheme):
         """Kernel support radius 2h (written as SmoothingLength, GADGET/yt convention; docs/snapshots.md §3)."""
         return 2.0 * geo.h
 
-    def signal_speed(self, geo, u, v):
+    def signal_speed(self, geo, u, v, aux=None):
         """Monaghan (1997) v_sig,i = max_j (c_i + c_j - 3 w_ij), w_ij = min(v_ij.r_ij/r_ij, 0); at least 2 c_i
         (docs/viscosity.md §4)."""
         return _max_signal_speeds(self.radial_velocities(geo, v), geo.distance, geo.pair_i, geo.pair_j,

@@ -13,6 +13,7 @@ import signal
 import sys
 import time
 
+import numpy as np
 from tqdm import tqdm
 
 from ..config import dump_config
@@ -71,6 +72,7 @@ class Simulation:
         self.attrs = {k: v for k, v in snap.attrs.items() if isinstance(v, (int, float, str)) and k != "step"}
         self.state = state_of(snap, info)
         self.restarted = checkpoint is not None
+        self._start_auxiliary(snap, info)
         self.snap_dir = os.path.normpath(os.path.join(self.dir, cfg["Snapshots"]["subdir"]))
         self.n_outputs = int(info["n_outputs"])
         self.schedule = Schedule(cfg, self.state.t, info, self.restarted)
@@ -85,12 +87,20 @@ class Simulation:
         output_dir = run_dir_of(path, cfg) if output_dir is None else output_dir
         return cls(cfg, output_dir=output_dir, progress=progress, checkpoint=(snap, info))
 
+    def _start_auxiliary(self, snap, info):
+        """The scheme's per-particle fields continue from a checkpoint (a new run starts them in the first step)."""
+        n = len(self.state.m)
+        for name, initial in self.scheme.auxiliary_fields().items():
+            self.state.aux[name] = (np.array(snap.extra[name], dtype=np.float64) if self.restarted and name in snap.extra
+                                    else np.full(n, float(initial)))
+        self.state.dt_previous = float(info.get("dt_previous", 0.0))
+
     # ------------------------------------------------------------------ outputs
     def to_snapshot(self):
         """The current state as a Snapshot, with densities, pressures, smoothing lengths (and temperatures)."""
         st = self.state
         geo = self.integrator.geometry(st)
-        extra = {"Pressure": self.scheme.pressure(geo, st.u)}
+        extra = {"Pressure": self.scheme.pressure(geo, st.u), **st.aux}
         c = self.cfg["Cooling"]
         if c["model"] != "none":
             extra["Temperature"] = temperature_from_internal_energy(st.u, mu=c["mean_molecular_weight"],
@@ -117,7 +127,8 @@ class Simulation:
         ckpt.write_checkpoint(path, self.to_snapshot(), {
             "step": st.step, "time": st.t, "n_outputs": self.n_outputs,
             "next_statistics_time": self.schedule.next_statistics, "radiated": st.radiated, "injected": st.injected,
-            "next_checkpoint_time": self.schedule.next_checkpoint, "reason": reason, "config": dump_config(self.cfg)})
+            "next_checkpoint_time": self.schedule.next_checkpoint, "dt_previous": st.dt_previous, "reason": reason,
+            "config": dump_config(self.cfg)})
         ckpt.prune(self.restart_dir, self.restarts["keep"])
         log.info("checkpoint %s (%s) at t = %.6g, step %d", path, reason, st.t, st.step)
         return path

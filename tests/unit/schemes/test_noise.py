@@ -1,0 +1,126 @@
+"""Noise control of the tessellation schemes (docs/noise.md): the regularisation is the exact gradient of
+its energy, conduction conserves energy and smooths u, the shock switch fires ahead of shocks and decays,
+the DTFE flip remap conserves energy and keeps pressures, and everything together conserves exactly."""
+import numpy as np
+import pytest
+
+from dtfehydro.ics.lattices import hexagonal_lattice
+from dtfehydro.integrator import Integrator, State, conserved
+from dtfehydro.mesh.tessellation import delaunay
+from dtfehydro.mesh.voronoi import VoronoiFaces
+from dtfehydro.schemes.conduction import conduction_rate
+from dtfehydro.schemes.dtfe import DTFEScheme
+from dtfehydro.schemes.faces import normal_velocities
+from dtfehydro.schemes.regularisation import shape_forces, shape_measure
+from dtfehydro.schemes.switches import DIVERGENCE_PREVIOUS, VISCOSITY_SWITCH, ShockSwitch
+from dtfehydro.schemes.vph import VPHScheme
+
+ALL_ON = {"viscosity_switch": True, "conduction": 1.0, "regularisation": 0.1}
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_regularisation_force_is_the_gradient_of_its_energy(dim):
+    rng = np.random.default_rng(4)
+    n = 200
+    x = rng.random((n, dim))
+    box = np.ones(dim)
+    w = rng.uniform(0.5, 2.0, n)
+
+    def energy(pos):
+        return float(np.sum(w * shape_measure(VoronoiFaces.of(delaunay(pos, box), pos))))
+
+    F, _ = shape_forces(VoronoiFaces.of(delaunay(x, box), x), w)
+    assert np.abs(F.sum(axis=0)).max() < 1e-14 * np.abs(F).max() * n  # momentum
+    h = 1e-6
+    for i in rng.choice(n, 4, replace=False):
+        for c in range(dim):
+            xp, xm = x.copy(), x.copy()
+            xp[i, c] += h
+            xm[i, c] -= h
+            fd = -(energy(xp) - energy(xm)) / (2.0 * h)
+            assert abs(fd - F[i, c]) < 1e-6 * np.abs(F).mean()
+
+
+def test_regularisation_vanishes_on_a_hexagonal_lattice():
+    """Every cell of a hexagonal lattice is a centrally symmetric hexagon around its particle."""
+    x = hexagonal_lattice(32, (1.0, 1.0), rtol=0.03).pos
+    F, _ = shape_forces(VoronoiFaces.of(delaunay(x, np.ones(2)), x), np.ones(len(x)))
+    assert np.abs(F).max() < 1e-12 * (1.0 / len(x)) ** 0.5
+
+
+def test_conduction_conserves_energy_and_cools_a_hot_particle():
+    rng = np.random.default_rng(5)
+    n = 500
+    x = rng.random((n, 3))
+    faces = VoronoiFaces.of(delaunay(x, np.ones(3)), x)
+    m = np.full(n, 1.0 / n)
+    rho = m / faces.volumes
+    u = np.ones(n)
+    u[7] = 3.0
+    P = (2.0 / 3.0) * rho * u
+    w = normal_velocities(faces.ends, faces.separation, faces.distance, np.zeros((n, 3)))
+    rate = conduction_rate(faces, rho, P, u, np.ones(n), w)
+    assert abs(rate.sum()) < 1e-13 * np.abs(rate).max()
+    assert rate[7] < 0.0 and np.all(rate[np.arange(n) != 7] >= 0.0)
+    assert np.abs(conduction_rate(faces, rho, P, np.ones(n), np.ones(n), w)).max() == 0.0
+
+
+def test_shock_switch_fires_in_a_growing_compression_and_decays():
+    sw = ShockSwitch(minimum=0.05, decay=0.1)
+    aux = {k: np.full(3, v) for k, v in sw.fields().items()}
+    lengths, c = np.ones(3), np.ones(3)
+    sw.update(aux, np.array([-1.0, 0.0, 1.0]), lengths, c, 0.0)  # no history yet
+    assert np.allclose(aux[VISCOSITY_SWITCH], 0.05)
+    sw.update(aux, np.array([-5.0, 0.0, 2.0]), lengths, c, 0.1)  # div falls by 40 per unit time at particle 0
+    f = aux[VISCOSITY_SWITCH]
+    assert f[0] > 0.9 and np.allclose(f[1:], 0.05)
+    for _ in range(600):  # steady flow: the switch decays at 0.1 c/l, six e-foldings in t = 60 l/c
+        sw.update(aux, aux[DIVERGENCE_PREVIOUS], lengths, c, 0.1)
+    assert 0.05 <= aux[VISCOSITY_SWITCH][0] < 0.06
+
+
+def test_flip_remap_keeps_energy_and_pressure():
+    rng = np.random.default_rng(6)
+    n = 2000
+    x0 = rng.random((n, 3))
+    m = np.full(n, 1.0 / n)
+    scheme = DTFEScheme(5 / 3, flip_remap=1.0, flip_relaxation=0.0)
+    geo0 = scheme.geometry(x0, m, np.ones(3))
+    moved = x0 + 0.02 * rng.standard_normal((n, 3)) * n ** (-1 / 3)
+    x1 = np.mod(moved, 1.0)
+    geo1 = scheme.geometry(x1, m, np.ones(3))
+    u = rng.uniform(1.0, 2.0, n)
+    u1 = scheme.topology_changed(geo0, geo1, x0, moved, m, u)
+    assert abs(np.sum(m * u1) / np.sum(m * u) - 1.0) < 1e-14
+    changed = u1 != u
+    assert 0 < changed.sum() < n
+    # the changed particles keep their pressure at the old topology up to the common factor (1 + eps)
+    tess = geo0.tess
+    from dtfehydro.mesh.simplices import signed_volumes
+    sign = np.sign(signed_volumes(tess.vertex_coordinates(x0)))
+    w_old = tess.star_sum(signed_volumes(tess.vertex_coordinates(moved)) * sign)
+    ratio = (geo1.W / w_old)[changed]
+    p_old = u[changed] / w_old[changed]
+    p_new = u1[changed] / geo1.W[changed]
+    keep = (ratio > 0.5) & (ratio < 2.0)
+    assert np.allclose(p_new[keep] / p_old[keep], p_new[keep][0] / p_old[keep][0], rtol=1e-12)
+    assert abs(p_new[keep][0] / p_old[keep][0] - 1.0) < 1e-2
+
+
+@pytest.mark.parametrize("scheme", [DTFEScheme(5 / 3, flip_remap=1.0, **ALL_ON), VPHScheme(5 / 3, **ALL_ON)])
+def test_everything_on_conserves_energy_and_momentum(shocked_box_run, scheme):
+    shocked_box_run(scheme, 1e-13)
+
+
+def test_switch_fields_travel_with_the_state():
+    rng = np.random.default_rng(9)
+    n = 500
+    st = State(rng.random((n, 2)), 0.2 * rng.standard_normal((n, 2)), np.full(n, 1.0 / n), np.ones(n),
+               np.arange(n, dtype=np.uint64), np.ones(2))
+    integ = Integrator(DTFEScheme(5 / 3, **ALL_ON))
+    c0 = conserved(st)
+    for _ in range(5):
+        integ.step(st, integ.timestep(st))
+    assert set(st.aux) == {"ViscositySwitch", "VelocityDivergencePrevious", "ConductionSwitch", "VolumeOffset"}
+    assert st.dt_previous > 0.0 and np.all((st.aux["ViscositySwitch"] >= 0) & (st.aux["ViscositySwitch"] <= 1))
+    assert abs(conserved(st)["total"] / c0["total"] - 1.0) < 1e-13
