@@ -84,6 +84,14 @@ def _cmd_sod_compare(args):
     return 0
 
 
+def _cmd_compare_exact(args):
+    from .analysis.exact import compare_exact, summary_lines
+
+    result = compare_exact(args.run_dirs, out=args.out, labels=args.label)
+    print(json.dumps(result, indent=2, default=float) if args.json else "\n".join(summary_lines(result)))
+    return 0
+
+
 def _cmd_density(args):
     from .analysis.densities import snapshot_densities
     from .io.snapshot import read_snapshot, write_snapshot
@@ -237,8 +245,16 @@ def _print_stages(result):
 
 
 def _cmd_bench(args):
-    from .bench import bench_density, bench_kinetic, bench_scaling, bench_step, peak_memory
+    from .bench import bench_density, bench_kinetic, bench_noise, bench_scaling, bench_step, peak_memory
 
+    if args.what == "noise":
+        result = bench_noise(args.n, args.dim, steps=args.steps, seed=args.seed)
+        if args.json:
+            print(json.dumps(result, indent=2))
+        else:
+            for r in result["rows"]:
+                print(f"{r['method']:40s} {r['s/step']:8.3f} s/step  {r['relative to DTFE']:5.2f} x DTFE")
+        return 0
     if args.what == "scaling":
         rows = bench_scaling(tuple(args.n), tuple(args.dim), steps=args.steps, seed=args.seed, plot=args.out)
         print(json.dumps(rows, indent=2)) if args.json else _print_scaling(rows, args.out)
@@ -300,7 +316,7 @@ def _add_run_commands(sub):
 
 
 def _add_snapshot_commands(sub):
-    """sod-compare, density, compare."""
+    """sod-compare, compare-exact, density, compare."""
     s = sub.add_parser("sod-compare", help="compare shock-tube runs with the exact Riemann solution",
                        description="Plot density, velocity, pressure and internal energy of the last snapshot of "
                                    "each run against the exact solution and print the L1 errors.")
@@ -310,6 +326,16 @@ def _add_snapshot_commands(sub):
     s.add_argument("--bins", type=int, default=200, help="x bins for 2D/3D tubes (default 200)")
     s.add_argument("--json", action="store_true", help="print the result as JSON")
     s.set_defaults(func=_cmd_sod_compare)
+
+    e = sub.add_parser("compare-exact", help="compare test runs with their exact or reference answers",
+                       description="Errors of Sod, Gresho, Sedov, Kelvin-Helmholtz and quiet-glass runs against "
+                                   "their exact answers (the problem is read from each run's used_parameters.yml); "
+                                   "several runs of one problem are overlaid in one PNG.")
+    e.add_argument("run_dirs", nargs="+", metavar="RUN_DIR", help="run directory")
+    e.add_argument("--out", help="PNG path (default RUN_DIR/exact_compare.png of the first run)")
+    e.add_argument("--label", action="append", help="legend label per run (repeatable)")
+    e.add_argument("--json", action="store_true", help="print the errors as JSON")
+    e.set_defaults(func=_cmd_compare_exact)
 
     d = sub.add_parser("density", help="DTFE and/or SPH densities of a snapshot",
                        description="Compute DTFE (paper Eq. 4) and/or SPH (HK89, Eq. 2) densities of a snapshot "
@@ -380,7 +406,7 @@ def _add_ism_commands(sub):
 
 
 def _add_bench_commands(sub):
-    """bench density, step, kinetic, scaling."""
+    """bench density, step, noise, kinetic, scaling."""
     b = sub.add_parser("bench", help="benchmarks", description="Benchmarks of the pipeline stages.")
     bsub = b.add_subparsers(dest="what", required=True, metavar="WHAT")
     bd = bsub.add_parser("density", help="DTFE and SPH density pipeline vs the plain-scipy baseline",
@@ -400,6 +426,14 @@ def _add_bench_commands(sub):
     bs.add_argument("--memory", action="store_true",
                     help="also measure the peak memory of one DTFE step in a fresh process")
     _bench_options(bs)
+    bn = bsub.add_parser("noise", help="seconds per step of every noise-control method",
+                         description="Wall time per hydro step of the DTFE scheme with each noise-control method "
+                                     "(docs/noise.md) alone and combined, of the VPH scheme and of the SPH scheme, on "
+                                     "the random flow of bench step.")
+    bn.add_argument("--n", type=int, default=64000)
+    bn.add_argument("--dim", type=int, choices=(2, 3), default=3)
+    bn.add_argument("--steps", type=int, default=2, help="timed steps per method (default 2)")
+    _bench_options(bn)
     bk = bsub.add_parser("kinetic", help="kinetic re-triangulation against rebuilding, at CFL-limited moves",
                          description="Positions from DTFE hydro steps (CFL time step) of random periodic particles "
                                      "in a smooth Mach 1 flow (or uncorrelated Mach 0.1 velocities), tessellated by "

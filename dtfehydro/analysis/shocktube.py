@@ -126,12 +126,21 @@ def _last_snapshot(path):
     return max(snaps, key=lambda fs: fs[1].time)
 
 
-def compare_runs(paths, out=None, labels=None, bins=200, region=DEFAULT_REGION):
+def _tube(snap):
+    """The compared window of a tube: [0, 1] in 1D (the mirrored half), x0 -/+ 0.5 in 2D and 3D (between the
+    periodic box's two interfaces), with the default region 0.1 inside it."""
+    x0 = float(snap.attrs.get("x0", 0.5))
+    lo = 0.0 if snap.dim == 1 else x0 - 0.5
+    return x0, lo, lo + 1.0
+
+
+def compare_runs(paths, out=None, labels=None, bins=200, region=None):
     """Compare the last snapshot of each run (or snapshot file) with the exact Sod solution.
 
-    Uses the tube half x < 1 of the mirrored periodic set-up. 1D: every particle. 2D/3D: the
-    per-particle L1 and, as ``l1_binned``, the L1 of the density averaged in ``bins`` x-bins over [0, 1].
-    Writes the overlay plot and returns a JSON-ready dict.
+    Uses the tube [0, 1] of the mirrored 1D set-up, or x0 -/+ 0.5 of a 2D/3D box. 1D: every particle.
+    2D/3D: the per-particle L1 and, as ``l1_binned``, the L1 of the density averaged in ``bins`` x-bins over
+    the tube. ``region`` (default: the tube without 0.1 at either end) limits both. Writes the overlay plot
+    and returns a JSON-ready dict.
     """
     runs, results = [], []
     gamma = x0 = t = None
@@ -139,12 +148,13 @@ def compare_runs(paths, out=None, labels=None, bins=200, region=DEFAULT_REGION):
         f, snap = _last_snapshot(path)
         if snap.density is None:
             raise ValueError(f"{f}: the snapshot holds no densities")
-        g, xz = snap.gamma, float(snap.attrs.get("x0", 0.5))
+        g, (xz, lo, hi) = snap.gamma, _tube(snap)
         if gamma is not None and (abs(g - gamma) > 1e-12 or abs(snap.time - t) > 1e-9 or xz != x0):
             raise ValueError(f"{f}: gamma, time or x0 differ from the first run; cannot overlay")
         gamma, x0, t = g, xz, snap.time
+        reg = (lo + 0.1, hi - 0.1) if region is None else tuple(region)
         x = snap.positions[:, 0]
-        half = x < 1.0
+        half = (x >= lo) & (x < hi)
         rho = snap.density[half]
         pres = snap.extra.get("Pressure", IdealGas(g).pressure(snap.density, snap.internal_energy))[half]
         fields = {"x": x[half], "density": rho, "velocity": snap.velocities[half, 0], "pressure": pres,
@@ -152,11 +162,11 @@ def compare_runs(paths, out=None, labels=None, bins=200, region=DEFAULT_REGION):
         label = labels[k] if labels and k < len(labels) else f"{snap.attrs.get('scheme', 'run')} N={half.sum()}"
         res = {"label": label, "file": f, "time": t, "n": int(half.sum()), "dim": snap.dim,
                "l1": l1_errors(fields["x"], rho, fields["velocity"], pres, fields["internal_energy"], t,
-                               x0=x0, gamma=g, region=region)}
+                               x0=x0, gamma=g, region=reg)}
         if snap.dim > 1:
-            edges = np.linspace(0.0, 1.0, bins + 1)
+            edges = np.linspace(lo, hi, bins + 1)
             centres, mean = binned_profile(fields["x"], rho, edges)
-            inside = (centres > region[0]) & (centres < region[1]) & np.isfinite(mean)
+            inside = (centres > reg[0]) & (centres < reg[1]) & np.isfinite(mean)
             exact = exact_profile(centres[inside], t, x0=x0, gamma=g)["density"]
             res["l1_binned"] = float(np.mean(np.abs(mean[inside] - exact)))
             res["bins"] = bins
@@ -164,5 +174,5 @@ def compare_runs(paths, out=None, labels=None, bins=200, region=DEFAULT_REGION):
         results.append(res)
     first = paths[0] if os.path.isdir(paths[0]) else os.path.dirname(os.path.abspath(paths[0]))
     out = out or os.path.join(first, "sod_compare.png")
-    plot_sod(runs, t, out, x0=x0, gamma=gamma, region=region, title=f"Sod shock tube, t = {t:.4g}, gamma = {gamma:.4g}")
-    return {"time": t, "gamma": gamma, "region": list(region), "runs": results, "plot": out}
+    plot_sod(runs, t, out, x0=x0, gamma=gamma, region=reg, title=f"Sod shock tube, t = {t:.4g}, gamma = {gamma:.4g}")
+    return {"time": t, "gamma": gamma, "region": list(reg), "runs": results, "plot": out}
