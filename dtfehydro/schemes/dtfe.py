@@ -20,10 +20,12 @@ The time step uses the well-conditioned compression rate of each particle's cont
 It vanishes for uniform expansion (div > 0) and rigid motion (dV_m/dt = 0), and its heating
 -q_m dV_m/dt/(D+1) is never negative.
 
-Noise control (docs/noise.md), each behind its own ``Hydro`` key and off by default: the shock switch
-multiplies q_m by the mean switch of the simplex's vertices; conduction and the centroidal regularisation
-work on the Voronoi faces of the same tessellation; ``flip_remap`` keeps (a fraction of) each particle's
-pressure where a re-triangulation changes its star volume W_i (:meth:`DTFEScheme.topology_changed`).
+Noise control (docs/noise.md), each behind its own ``Hydro`` key: the shock switch multiplies q_m by the
+mean switch of the simplex's vertices; conduction and the centroidal regularisation work on the Voronoi
+faces of the same tessellation; where a re-triangulation changes a particle's star volume W_i,
+``flip_relaxation`` absorbs the jump in a relaxing volume offset and ``flip_remap`` keeps (a fraction of)
+its pressure (:meth:`DTFEScheme.topology_changed`). The defaults, flip relaxation with conduction and
+nothing else, were chosen from the measurements of docs/noise.md §0; both off give the paper's scheme.
 """
 from dataclasses import dataclass
 

@@ -1,6 +1,6 @@
 """The noise control of the tessellation schemes (DTFE, VPH), behind their ``Hydro`` keys (docs/noise.md):
 the shock switch of the viscosity, artificial conduction across the Voronoi faces and the centroidal
-regularisation term. Each part is off unless its key turns it on; all of them conserve momentum and total
+regularisation term. Each part is off when its key is 0 or false; all of them conserve momentum and total
 energy exactly."""
 import numpy as np
 
