@@ -253,7 +253,7 @@ def _cmd_bench(args):
             print(json.dumps(result, indent=2))
         else:
             for r in result["rows"]:
-                print(f"{r['method']:40s} {r['s/step']:8.3f} s/step  {r['relative to DTFE']:5.2f} x DTFE")
+                print(f"{r['method']:52s} {r['s/step']:8.3f} s/step  {r['relative to paper DTFE']:5.2f} x paper DTFE")
         return 0
     if args.what == "scaling":
         rows = bench_scaling(tuple(args.n), tuple(args.dim), steps=args.steps, seed=args.seed, plot=args.out)

@@ -8,18 +8,21 @@ from ..units import GAMMA_ATOMIC
 from .flows import random_flow
 from .kinetic import compile_kinetic
 
-#: The measured variants: (label, scheme, Hydro keys).
+#: The paper's DTFE scheme: every noise control off.
+PAPER = {"conduction": 0.0, "flip_relaxation": 0.0}
+
+#: The measured variants: (label, scheme, Hydro keys); the first is the reference of the relative costs.
 VARIANTS = (
-    ("DTFE", "dtfe", {}),
-    ("DTFE + viscosity switch", "dtfe", {"viscosity_switch": True}),
-    ("DTFE + conduction", "dtfe", {"conduction": 0.5}),
-    ("DTFE + regularisation", "dtfe", {"regularisation": 0.1}),
-    ("DTFE + flip remap", "dtfe", {"flip_remap": 1.0}),
-    ("DTFE + flip relaxation", "dtfe", {"flip_relaxation": 3.0}),
-    ("DTFE + conduction + regularisation", "dtfe", {"conduction": 0.5, "regularisation": 0.1}),
-    ("VPH", "vph", {}),
-    ("VPH + viscosity switch", "vph", {"viscosity_switch": True}),
-    ("VPH + switch + conduction", "vph", {"viscosity_switch": True, "conduction": 0.5}),
+    ("DTFE, paper (no noise control)", "dtfe", PAPER),
+    ("+ viscosity switch", "dtfe", {**PAPER, "viscosity_switch": True}),
+    ("+ conduction 0.5", "dtfe", {**PAPER, "conduction": 0.5}),
+    ("+ regularisation 0.1", "dtfe", {**PAPER, "regularisation": 0.1}),
+    ("+ flip remap 1", "dtfe", {**PAPER, "flip_remap": 1.0}),
+    ("+ flip relaxation 30", "dtfe", {**PAPER, "flip_relaxation": 30.0}),
+    ("DTFE default (flip relaxation 30 + conduction 0.5)", "dtfe", {}),
+    ("DTFE default + regularisation 0.1", "dtfe", {"regularisation": 0.1}),
+    ("VPH, no switch, no conduction", "vph", {"viscosity_switch": False, "conduction": 0.0}),
+    ("VPH default (switch + conduction 0.5)", "vph", {}),
     ("SPH", "sph", {}),
 )
 
@@ -30,13 +33,15 @@ def bench_noise(n, dim, steps=2, seed=0, gamma=GAMMA_ATOMIC):
     Returns
     -------
     dict
-        ``{"n", "dim", "steps", "rows": [{"method", "s/step", "relative to DTFE"}]}``.
+        ``{"n", "dim", "steps", "rows": [{"method", "s/step", "relative to paper DTFE"}]}``.
     """
     if dim == 3:
         compile_kinetic()
     rows = []
     for label, name, keys in VARIANTS:
-        Integrator(SCHEMES[name](gamma, **keys)).step(random_flow(500, dim, seed + 1, gamma), 1e-4)  # compile
+        warm, small = Integrator(SCHEMES[name](gamma, **keys)), random_flow(500, dim, seed + 1, gamma)
+        for _ in range(3):  # compile every kernel, flips included, outside the timing
+            warm.step(small, warm.timestep(small))
         integ = Integrator(SCHEMES[name](gamma, **keys))
         state = random_flow(n, dim, seed, gamma)
         integ.step(state, integ.timestep(state))  # the first step builds what later steps update
@@ -46,5 +51,5 @@ def bench_noise(n, dim, steps=2, seed=0, gamma=GAMMA_ATOMIC):
         rows.append({"method": label, "s/step": round((time.perf_counter() - t0) / steps, 3)})
     base = rows[0]["s/step"]
     for r in rows:
-        r["relative to DTFE"] = round(r["s/step"] / base, 2)
+        r["relative to paper DTFE"] = round(r["s/step"] / base, 2)
     return {"n": n, "dim": dim, "steps": steps, "rows": rows}
