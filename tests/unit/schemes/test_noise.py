@@ -124,3 +124,52 @@ def test_switch_fields_travel_with_the_state():
     assert set(st.aux) == {"ViscositySwitch", "VelocityDivergencePrevious", "ConductionSwitch", "VolumeOffset"}
     assert st.dt_previous > 0.0 and np.all((st.aux["ViscositySwitch"] >= 0) & (st.aux["ViscositySwitch"] <= 1))
     assert abs(conserved(st)["total"] / c0["total"] - 1.0) < 1e-13
+
+
+def test_flip_relaxation_keeps_the_density_continuous_and_the_volume_exact():
+    """docs/noise.md §4: at a re-triangulation the offset takes the jump of W_i, so W_i + (D+1) delta_i is the
+    star volume of the old simplices at the moved positions; sum_i m_i/rho_i = V holds to round-off; the
+    default DTFE scheme conserves energy and momentum; the paper's scheme (relaxation off) has no offsets."""
+    from dtfehydro.mesh.simplices import signed_volumes
+    from dtfehydro.periodic import wrap
+    from dtfehydro.schemes.dtfe import VOLUME_OFFSET
+
+    rng = np.random.default_rng(8)
+    n, d = 2000, 3
+    st = State(rng.random((n, d)), 0.5 * rng.standard_normal((n, d)), np.full(n, 1.0 / n),
+               rng.uniform(0.5, 2.0, n), np.arange(n, dtype=np.uint64), np.ones(d))
+    scheme = DTFEScheme(5 / 3)
+    assert scheme.flip_relaxation == 30.0 and "VolumeOffset" not in DTFEScheme(5 / 3, flip_relaxation=0.0).auxiliary_fields()
+    integ = Integrator(scheme, cfl=0.3)
+    c0 = conserved(st)
+    for _ in range(10):
+        integ.step(st, integ.timestep(st))
+    c = conserved(st)
+    assert abs(c["total"] / c0["total"] - 1.0) < 1e-13
+    assert np.abs(c["momentum"] - c0["momentum"]).max() < 1e-14 * np.sqrt(2 * c0["kinetic"] * c0["mass"])
+    geo = integ.prepare(st)
+    delta = st.aux[VOLUME_OFFSET]
+    assert np.abs(delta).max() > 1e-3 * geo.W.mean()  # flips happened and left offsets
+    # bounded to [-1/2, 1] W/(D+1), up to the tiny share of the clipped excess handed back to everyone
+    assert np.all(delta >= -0.5 * (1 + 1e-6) * geo.W / (d + 1)) and np.all(delta <= (1 + 1e-6) * geo.W / (d + 1))
+    assert abs(np.sum(delta)) < 1e-14 * geo.W.sum()
+    assert np.sum(st.m / geo.density) == pytest.approx(1.0, rel=1e-12)
+    # one drift by hand: the effective volume is continuous where the bound does not act
+    dt = integ.timestep(st)
+    before = delta.copy()
+    moved = st.x + st.v * dt
+    geo2 = scheme.geometry(wrap(moved, st.box), st.m, st.box)
+    scheme.topology_changed(geo, geo2, st.x, moved, st.m, st.u, st.aux)
+    tess = geo.tess
+    orientation = np.sign(signed_volumes(tess.vertex_coordinates(st.x)))
+    w_moved = tess.star_sum(signed_volumes(tess.vertex_coordinates(moved)) * orientation)
+    changed = np.abs(geo2.W / w_moved - 1.0) > 1e-10
+    assert changed.sum() > 10
+    effective = geo2.W + (d + 1) * st.aux[VOLUME_OFFSET]
+    raw = before - (geo2.W - w_moved) / (d + 1)  # the offset before the bound
+    inside = (raw > -0.5 * geo2.W / (d + 1)) & (raw < geo2.W / (d + 1))
+    assert inside.mean() > 0.9
+    # ... up to the excess of the clipped ones, shared in proportion to W: one common factor
+    share = (effective - (w_moved + (d + 1) * before))[inside] / geo2.W[inside]
+    assert np.ptp(share) < 1e-12 and abs(share[0]) < 1e-2
+    assert np.allclose(geo2.density, (d + 1) * st.m / effective, rtol=1e-12)
