@@ -55,6 +55,16 @@ def neighbour_number(dim, n_neighbours=None):
     return int(n)
 
 
+def neighbour_sphere_radius(m, density, dim):
+    """Radius H of the sphere (disc, interval) holding the default SPH neighbour number of particles of mass
+    m at the given density: the ``SmoothingLength`` that tessellation schemes write to snapshots, so that
+    yt and pynbody deposit them like SPH runs (docs/snapshots.md §3)."""
+    vol = neighbour_number(dim) * m / density
+    if dim == 3:
+        return (3.0 * vol / (4.0 * np.pi)) ** (1.0 / 3.0)
+    return np.sqrt(vol / np.pi) if dim == 2 else 0.5 * vol
+
+
 @njit(cache=True)
 def _sigma(dim):
     if dim == 1:

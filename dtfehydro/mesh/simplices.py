@@ -52,18 +52,6 @@ def _cofactors(x, cof):
 
 
 @njit(cache=True, parallel=True)
-def simplex_volumes(vx):
-    """Unsigned volumes of simplices with vertex coordinates vx (M, D+1, D)."""
-    m, k, d = vx.shape
-    out = np.empty(m)
-    fact = 1.0 if d == 1 else (2.0 if d == 2 else 6.0)
-    for s in prange(m):
-        cof = np.empty((k, d))
-        out[s] = abs(_cofactors(vx[s], cof)) / fact
-    return out
-
-
-@njit(cache=True, parallel=True)
 def signed_volumes(vx):
     """Signed volumes det(E)/D! of simplices with vertex coordinates vx (M, D+1, D)."""
     m, k, d = vx.shape
@@ -73,6 +61,13 @@ def signed_volumes(vx):
         cof = np.empty((k, d))
         out[s] = _cofactors(vx[s], cof) / fact
     return out
+
+
+@njit(cache=True)
+def simplex_volumes(vx):
+    """Unsigned volumes of simplices with vertex coordinates vx (M, D+1, D)."""
+    return np.abs(signed_volumes(vx))
+
 
 
 @njit(cache=True, parallel=True)

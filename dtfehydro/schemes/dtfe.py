@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..estimators.dtfe import contiguous_volumes
-from ..estimators.kernels import neighbour_number
+from ..estimators.kernels import neighbour_sphere_radius
 from ..mesh.simplices import signed_volumes, simplex_sums, volume_gradients, volume_rates
 from ..mesh.tessellator import Tessellator
 from ..mesh.voronoi import VoronoiFaces
@@ -247,11 +247,7 @@ class DTFEScheme(HydroScheme):
         """Radius H of a sphere holding the default SPH neighbour number at the DTFE density: the
         SmoothingLength written to snapshots, so yt and pynbody can deposit DTFE runs like SPH runs
         (docs/snapshots.md §3)."""
-        d = geo.tess.dim
-        vol = neighbour_number(d) * m / geo.density
-        if d == 3:
-            return (3.0 * vol / (4.0 * np.pi)) ** (1.0 / 3.0)
-        return np.sqrt(vol / np.pi) if d == 2 else 0.5 * vol
+        return neighbour_sphere_radius(m, geo.density, geo.tess.dim)
 
     def signal_speed(self, geo, u, v, aux=None):
         """Per-particle signal speed: c_i (1 + C1) + 2 C2 l_i max(0, -(div v)_i) (docs/viscosity.md §2), at least

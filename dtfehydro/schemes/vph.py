@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit, prange
 
-from ..estimators.kernels import neighbour_number
+from ..estimators.kernels import neighbour_sphere_radius
 from ..mesh.tessellator import Tessellator
 from ..mesh.voronoi import VoronoiFaces
 from .base import ForceTerms, HydroScheme
@@ -147,11 +147,7 @@ class VPHScheme(HydroScheme):
     def support_radius(self, geo, m):
         """Radius H of a sphere holding the default SPH neighbour number at the Voronoi density
         (docs/snapshots.md §3)."""
-        d = geo.tess.dim
-        vol = neighbour_number(d) * m / geo.density
-        if d == 3:
-            return (3.0 * vol / (4.0 * np.pi)) ** (1.0 / 3.0)
-        return np.sqrt(vol / np.pi) if d == 2 else 0.5 * vol
+        return neighbour_sphere_radius(m, geo.density, geo.tess.dim)
 
     def signal_speed(self, geo, u, v, aux=None):
         """v_sig,i = c_i (1 + alpha f_i) + (1 + beta f_i) max_j max(0, -w_ij), f_i the shock switch (1 without
