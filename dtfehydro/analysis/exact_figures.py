@@ -66,7 +66,7 @@ def _density_map(snap, npix=256):
     return dtfe_field(snap.positions, snap.masses, pts, snap.box, density=snap.density).reshape(npix, npix)
 
 
-def plot_kelvin_helmholtz(results, path, map_times=(0.5, 1.0, 2.0, 3.0)):
+def plot_kelvin_helmholtz(results, path, map_times=(1.0, 2.0, 4.0, 6.0)):
     """Mode amplitude against time with linear theory, and density maps at multiples of tau_KH per run."""
     fig, axes = _figure(1 + len(results), len(map_times), (3.2 * len(map_times), 3.0 * (1 + len(results))))
     top = axes[0, 0]

@@ -2,6 +2,7 @@
 import numpy as np
 import pytest
 
+from dtfehydro.analysis.exact import compare_exact
 from dtfehydro.analysis.shocktube import compare_runs
 from dtfehydro.config import load_config
 from dtfehydro.io.snapshot import read_snapshot
@@ -33,6 +34,25 @@ def test_sod_3d_small(tmp_path):
     small = ["InitialConditions:parameters:glass_n:128", "InitialConditions:parameters:glass_file:"]
     dtfe = _sod(tmp_path, "configs/sod_3d.yaml", "dtfe", small)
     sph = _sod(tmp_path, "configs/sod_3d.yaml", "sph", small)
-    assert dtfe["n"] > 5000 and dtfe["l1_binned"] < 0.025 and sph["l1_binned"] < 0.02
+    # measured (docs/noise.md): DTFE 0.0194 per particle, 0.0167 binned; SPH 0.0128, 0.0123
+    assert dtfe["n"] > 5000 and dtfe["l1"]["density"] < 0.025 and dtfe["l1_binned"] < 0.021
+    assert sph["l1"]["density"] < 0.016 and sph["l1_binned"] < 0.016
     snap = read_snapshot(dtfe["file"])
     assert snap.time == 0.2 and np.all(np.isfinite(snap.density))
+
+
+def _gresho(tmp_path, scheme, bulk=0.0):
+    run_dir = tmp_path / f"gresho_{scheme}_{bulk:g}"
+    overrides = [f"Hydro:scheme:{scheme}", "Restarts:enable:false", "InitialConditions:parameters:n:32",
+                 f"InitialConditions:parameters:bulk_velocity:{bulk}", "Snapshots:delta_time:1.0"]
+    Simulation(load_config("configs/gresho_2d.yaml", overrides), output_dir=str(run_dir), progress=False).run()
+    return compare_exact([str(run_dir)])["runs"][0]
+
+
+def test_gresho_2d_dtfe_beats_sph(tmp_path):
+    """Gresho vortex, 32 x 36 lattice, t = 1 (docs/multid.md §2): the DTFE default at most half SPH's L1(v_phi)
+    and below AREPO's threshold at this N (0.0378); the same to round-off when carried by a bulk flow v = 3."""
+    dtfe, sph = _gresho(tmp_path, "dtfe"), _gresho(tmp_path, "sph")
+    moving = _gresho(tmp_path, "dtfe", 3.0)
+    assert dtfe["l1_vphi"] < min(0.5 * sph["l1_vphi"], dtfe["arepo_threshold"])
+    assert moving["l1_vphi"] == pytest.approx(dtfe["l1_vphi"], rel=1e-9)

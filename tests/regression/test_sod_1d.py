@@ -24,7 +24,7 @@ def test_sod_1d_regression(tmp_path):
     l1_400, stats, _ = _sod_run(tmp_path, 400)
     l1_800, stats, snap = _sod_run(tmp_path, 800)
     assert snap.time == 0.2
-    assert l1_800 <= 0.006 and l1_800 < 0.00451
+    assert l1_800 <= 0.0017 and l1_800 < 0.00451  # measured 0.001646 (the paper's scheme: 0.00166)
     assert l1_400 < 0.00722
     assert np.log(l1_400 / l1_800) / np.log(2.0) >= 0.6
     assert np.abs(stats["momentum_x"]).max() < 1e-14

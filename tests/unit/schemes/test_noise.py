@@ -173,3 +173,25 @@ def test_flip_relaxation_keeps_the_density_continuous_and_the_volume_exact():
     share = (effective - (w_moved + (d + 1) * before))[inside] / geo2.W[inside]
     assert np.ptp(share) < 1e-12 and abs(share[0]) < 1e-2
     assert np.allclose(geo2.density, (d + 1) * st.m / effective, rtol=1e-12)
+
+
+def test_regularisation_force_on_a_relaxed_glass():
+    """docs/noise.md §3: on a glass relaxed with the DTFE pressure forces (not a centroidal tessellation) the
+    regularisation force is linear in kappa, about 0.25 kappa of the pressure-force scale P (V/N)^(2/3) (rms;
+    measured 0.247 kappa on 512 and 0.259 kappa on 8,000 particles), while the Eq. 9 force is zero to
+    round-off: below the 1e-3 of that scale only for kappa < 0.004, which is why it is off by default."""
+    from dtfehydro.ics.glass import make_glass
+
+    x = make_glass(512, 3, seed=0)[0].positions
+    n = len(x)
+    m = np.full(n, 1.0 / n)
+    scale = 1.0 * (1.0 / n) ** (2.0 / 3.0)
+    rms = {}
+    for kappa in (0.0, 0.01, 0.1):
+        scheme = DTFEScheme(5 / 3, conduction=0.0, flip_relaxation=0.0, regularisation=kappa)
+        geo = scheme.geometry(x, m, np.ones(3))
+        F, _ = scheme.forces(geo, 1.0 / ((2.0 / 3.0) * geo.density), np.zeros_like(x))
+        rms[kappa] = np.sqrt(np.mean(np.sum(F**2, axis=1))) / scale
+    assert rms[0.0] < 1e-12
+    assert rms[0.1] == pytest.approx(10.0 * rms[0.01], rel=1e-6)
+    assert 0.1 < rms[0.1] / 0.1 < 0.5
