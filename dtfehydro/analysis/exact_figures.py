@@ -21,13 +21,16 @@ def _subsample(n, seed=0):
 
 
 def _radial_panel(ax, results, key, exact_label, ylabel):
-    """Particles (faint), the binned mean (line) of each run and the exact profile (black)."""
+    """Particles (faint), the binned mean (line) of each run and the exact profile (black: the exact function
+    where the result holds its ``exact_curve``, else its bin means)."""
     for i, r in enumerate(results):
         rr, val = r["scatter"]
         s = _subsample(len(rr), i)
         ax.plot(rr[s], val[s], ".", ms=1.0, alpha=0.25, color=f"C{i}")
         ax.plot(r["profile"]["r"], r["profile"][key], "-", lw=1.5, color=f"C{i}", label=r["label"])
-    ax.plot(results[0]["profile"]["r"], results[0]["profile"]["exact"], "-", color="k", lw=1.2, label=exact_label)
+    prof = results[0]["profile"]
+    r_exact, exact = prof.get("exact_curve", (prof["r"], prof["exact"]))  # the function itself where it is known
+    ax.plot(r_exact, exact, "-", color="k", lw=1.2, label=exact_label)
     ax.set_xlabel("r")
     ax.set_ylabel(ylabel)
     ax.legend(fontsize=8)

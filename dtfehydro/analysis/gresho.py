@@ -9,8 +9,9 @@ import numpy as np
 
 from ..ics.gresho import azimuthal_velocity, offsets
 
-#: Radial bins of the profile figures.
+#: Radial bins of the profile figures, and the radii at which the figures draw the exact v_phi.
 PROFILE_EDGES = np.linspace(0.0, 0.5, 26)
+FINE_R = np.linspace(0.0, 0.5, 501)
 
 
 def measured_vphi(x, v, t, bulk, box):
@@ -45,5 +46,6 @@ def gresho_errors(snap):
             "l1_vphi_particles": float(np.mean(err)), "n_1d": n_1d,
             "arepo_threshold": None if n_1d is None else threshold(n_1d),
             "density_scatter": float(np.std(snap.density) / np.mean(snap.density)),
-            "profile": {"r": centres, "vphi": mean, "exact": azimuthal_velocity(centres)},
+            "profile": {"r": centres, "vphi": mean, "exact": azimuthal_velocity(centres),
+                        "exact_curve": (FINE_R, azimuthal_velocity(FINE_R))},
             "scatter": (r, vphi)}
