@@ -44,6 +44,9 @@ from .noise import NoiseControl
 #: Snapshot name of the volume offsets of ``flip_relaxation``.
 VOLUME_OFFSET = "VolumeOffset"
 
+#: Bounds of the volume offsets in units of W_i/(D+1): the effective volume stays within 5 % and 21 x W_i/(D+1).
+OFFSET_BOUNDS = (-0.95, 20.0)
+
 
 @dataclass
 class DTFEGeometry:
@@ -154,11 +157,13 @@ class DTFEScheme(HydroScheme):
 
     def _offset_density(self, geo, aux):
         """rho_i = (D+1) m_i / (W_i + (D+1) delta_i): the density with the particle's volume offset, the offset
-        kept within [-1/2, 1] W_i/(D+1) (so the volume stays between half and twice W_i/(D+1)); what the bound
-        removes is shared in proportion to W_i, keeping sum_i delta_i = 0."""
+        kept within OFFSET_BOUNDS x W_i/(D+1) (so the effective volume stays positive); what the bound removes is
+        shared in proportion to W_i, keeping sum_i delta_i = 0 (docs/noise.md §4: a tight bound makes the shared
+        excess a net flow of volume into quiet regions)."""
         d1 = geo.tess.dim + 1
         delta = aux[VOLUME_OFFSET]
-        bounded = np.clip(delta, -0.5 * geo.W / d1, geo.W / d1)
+        lo, hi = OFFSET_BOUNDS
+        bounded = np.clip(delta, lo * geo.W / d1, hi * geo.W / d1)
         aux[VOLUME_OFFSET] = bounded + geo.W * (float(np.sum(delta - bounded)) / float(np.sum(geo.W)))
         geo.density = d1 * geo.mass / (geo.W + d1 * aux[VOLUME_OFFSET])
 

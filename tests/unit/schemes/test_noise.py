@@ -132,7 +132,7 @@ def test_flip_relaxation_keeps_the_density_continuous_and_the_volume_exact():
     default DTFE scheme conserves energy and momentum; the paper's scheme (relaxation off) has no offsets."""
     from dtfehydro.mesh.simplices import signed_volumes
     from dtfehydro.periodic import wrap
-    from dtfehydro.schemes.dtfe import VOLUME_OFFSET
+    from dtfehydro.schemes.dtfe import OFFSET_BOUNDS, VOLUME_OFFSET
 
     rng = np.random.default_rng(8)
     n, d = 2000, 3
@@ -150,8 +150,9 @@ def test_flip_relaxation_keeps_the_density_continuous_and_the_volume_exact():
     geo = integ.prepare(st)
     delta = st.aux[VOLUME_OFFSET]
     assert np.abs(delta).max() > 1e-3 * geo.W.mean()  # flips happened and left offsets
-    # bounded to [-1/2, 1] W/(D+1), up to the tiny share of the clipped excess handed back to everyone
-    assert np.all(delta >= -0.5 * (1 + 1e-6) * geo.W / (d + 1)) and np.all(delta <= (1 + 1e-6) * geo.W / (d + 1))
+    # within the bounds (in units of W/(D+1)), up to the tiny share of the clipped excess handed back to everyone
+    lo, hi = OFFSET_BOUNDS
+    assert np.all(delta >= lo * (1 + 1e-6) * geo.W / (d + 1)) and np.all(delta <= hi * (1 + 1e-6) * geo.W / (d + 1))
     assert abs(np.sum(delta)) < 1e-14 * geo.W.sum()
     assert np.sum(st.m / geo.density) == pytest.approx(1.0, rel=1e-12)
     # one drift by hand: the effective volume is continuous where the bound does not act
@@ -167,7 +168,7 @@ def test_flip_relaxation_keeps_the_density_continuous_and_the_volume_exact():
     assert changed.sum() > 10
     effective = geo2.W + (d + 1) * st.aux[VOLUME_OFFSET]
     raw = before - (geo2.W - w_moved) / (d + 1)  # the offset before the bound
-    inside = (raw > -0.5 * geo2.W / (d + 1)) & (raw < geo2.W / (d + 1))
+    inside = (raw > lo * geo2.W / (d + 1)) & (raw < hi * geo2.W / (d + 1))
     assert inside.mean() > 0.9
     # ... up to the excess of the clipped ones, shared in proportion to W: one common factor
     share = (effective - (w_moved + (d + 1) * before))[inside] / geo2.W[inside]
