@@ -257,7 +257,7 @@ class DTFEScheme(HydroScheme):
     def signal_speed(self, geo, u, v, aux=None):
         """Per-particle signal speed: c_i (1 + C1) + 2 C2 l_i max(0, -(div v)_i) (docs/viscosity.md §2), at least
         the conduction's stability limit (docs/noise.md §2)."""
-        div = self.vertex_divergence(geo, self.volume_rates(geo, v))
+        div = self.velocity_divergence(geo, v)
         c = self.sound_speed(geo, u)
         vsig = c * (1.0 + self.C1) + 2.0 * self.C2 * geo.lengths * np.maximum(-div, 0.0)
         if geo.faces is None:

@@ -8,13 +8,17 @@ from dtfehydro.schemes.dtfe import DTFEScheme
 from dtfehydro.schemes.vph import VPHScheme
 
 
+def _random_periodic(n, dim, seed):
+    """VPH geometry of n random points in the periodic unit box."""
+    x = np.random.default_rng(seed).random((n, dim))
+    scheme = VPHScheme(5 / 3)
+    return x, scheme, scheme.geometry(x, np.full(n, 1.0 / n), np.ones(dim))
+
+
 @pytest.mark.parametrize("dim", [2, 3])
 def test_zero_force_under_uniform_pressure(dim):
-    rng = np.random.default_rng(2)
     n = 1500
-    x = rng.random((n, dim))
-    scheme = VPHScheme(5 / 3)
-    geo = scheme.geometry(x, np.full(n, 1.0 / n), np.ones(dim))
+    x, scheme, geo = _random_periodic(n, dim, 2)
     assert abs(np.sum(1.0 / n / geo.density) - 1.0) < 1e-12  # sum m/rho = V_box
     u = 2.0 / ((5 / 3 - 1.0) * geo.density)
     F, _ = scheme.forces(geo, u, np.zeros((n, dim)))
@@ -23,11 +27,8 @@ def test_zero_force_under_uniform_pressure(dim):
 
 @pytest.mark.parametrize("dim", [2, 3])
 def test_linear_pressure_gives_minus_volume_times_gradient(dim):
-    rng = np.random.default_rng(3)
     n = 3000
-    x = rng.random((n, dim))
-    scheme = VPHScheme(5 / 3)
-    geo = scheme.geometry(x, np.full(n, 1.0 / n), np.ones(dim))
+    x, scheme, geo = _random_periodic(n, dim, 3)
     g = np.array([0.3, -0.2, 0.1])[:dim]
     u = (5.0 + x @ g) / ((5 / 3 - 1.0) * geo.density)
     F, _ = scheme.forces(geo, u, np.zeros((n, dim)))
