@@ -83,17 +83,6 @@ def face_exchange(ends, coef, value):
     return out
 
 
-@njit(cache=True, parallel=True)
-def pair_means(ends, a):
-    """(a_i + a_j)/2 per piece."""
-    m, ne = ends.shape[0], ends.shape[1]
-    out = np.empty((m, ne))
-    for s in prange(m):
-        for e in range(ne):
-            out[s, e] = 0.5 * (a[ends[s, e, 0]] + a[ends[s, e, 1]])
-    return out
-
-
 @njit(cache=True)
 def max_compression(ends, w, n):
     """Per particle max(0, -w) over its faces."""
