@@ -6,7 +6,8 @@ Public API::
 
 The package layout follows the pipeline (README, "Architecture").
 """
-from .estimators.dtfe import dtfe_density, dtfe_field, dtfe_grid, dtfe_interpolate, dtfe_slice
+from .estimators.dtfe import dtfe_density, dtfe_field, dtfe_interpolate, dtfe_slice
+from .estimators.grids import dtfe_grid
 from .estimators.sph import sph_density, sph_field
 from .io.snapshot import Snapshot, read_snapshot, write_snapshot
 from .mesh.tessellation import Tessellation, delaunay

@@ -3,8 +3,9 @@
 * :func:`contiguous_volumes`: W_i, the volume of the simplices around particle i (paper Eq. 3).
 * :func:`dtfe_density`: rho_i = (D+1) m_i / W_i (paper Eq. 4).
 * :func:`dtfe_interpolate` / :func:`dtfe_field`: the linear interpolation inside each simplex (paper Eq. 5),
-  with points located by a numba visibility walk started from the nearest particle.
-* :func:`dtfe_slice`, :func:`dtfe_grid`: maps of the interpolated density for figures and analysis.
+  with points located by a numba visibility walk started from the nearest particle (:class:`PointLocator`).
+* :func:`dtfe_slice`: maps of the interpolated density for figures; fields on regular grids are in
+  :mod:`dtfehydro.estimators.grids`.
 """
 import numpy as np
 from scipy.spatial import cKDTree
@@ -48,6 +49,36 @@ def dtfe_density(positions, masses, box=None, *, tess=None):
     return (tess.dim + 1) * m / contiguous_volumes(tess, x)
 
 
+class PointLocator:
+    """Point location in the point-location mesh of a tessellation (``tess.location_mesh()``).
+
+    A visibility walk (:func:`~dtfehydro.mesh.simplices.locate_points`) started by default at a simplex
+    incident on the nearest mesh vertex (a k-d tree query); ``points``, ``orig``, ``mesh`` and
+    ``neighbours`` are the mesh (in a periodic box: particles and ghost images, ``orig`` the particle of
+    each point).
+    """
+
+    def __init__(self, tess):
+        self.points, self.orig, self.mesh, self.neighbours = tess.location_mesh()
+        self._first = np.zeros(len(self.points), dtype=np.int64)
+        self._first[self.mesh.ravel()] = np.repeat(np.arange(len(self.mesh)), tess.dim + 1)
+        self._tree = None
+
+    def starts(self, points):
+        """A simplex incident on the mesh vertex nearest to each point (P,)."""
+        if self._tree is None:
+            self._tree = cKDTree(self.points)
+        _, near = self._tree.query(points, workers=-1)
+        return self._first[near]
+
+    def __call__(self, points, start=None):
+        """(simplex (P,) of the mesh, -1 outside the hull; barycentric coordinates (P, D+1)) of points
+        already wrapped into a periodic box; ``start``: the simplices the walks begin in."""
+        p = np.ascontiguousarray(points, dtype=np.float64)
+        start = self.starts(p) if start is None else np.ascontiguousarray(start, dtype=np.int64)
+        return locate_points(p, self.points, self.mesh, self.neighbours, start, 1e-12)
+
+
 def _wrap(points, box, dim):
     p = np.asarray(points, dtype=np.float64)
     if p.ndim == 1:
@@ -87,15 +118,10 @@ def dtfe_interpolate(positions, values, points, box=None, *, tess=None):
     if tess is None:
         tess = delaunay(x, b, check=False)
     p = _wrap(points, b, tess.dim)
-    # start each walk at a simplex incident on the nearest tessellation vertex
-    points_ext, orig, mesh, neighbours = tess.location_mesh()
-    first = np.zeros(len(points_ext), dtype=np.int64)
-    first[mesh.ravel()] = np.repeat(np.arange(len(mesh)), tess.dim + 1)
-    _, near = cKDTree(points_ext).query(p, workers=-1)
-    start = first[near]
-    simplex, bary = locate_points(p, points_ext, mesh, neighbours, start, 1e-12)
+    loc = PointLocator(tess)
+    simplex, bary = loc(p)
     vv = v.reshape(len(v), -1)
-    node = orig[mesh[np.maximum(simplex, 0)]]  # (P, D+1)
+    node = loc.orig[loc.mesh[np.maximum(simplex, 0)]]  # (P, D+1)
     out = np.einsum("pk,pkc->pc", bary, vv[node])
     out[simplex < 0] = np.nan
     return out.reshape((len(p),) + v.shape[1:])
@@ -192,32 +218,3 @@ def dtfe_slice(positions, masses, box, axis=2, position=None, npix=512, *, exten
     pts, ext, _ = slice_points(b, axis, position, npix, extent)
     img = dtfe_field(x, m, pts, b, tess=tess, density=density)
     return img.reshape(npix, npix), ext
-
-
-def dtfe_grid(positions, masses, box, ngrid, *, tess=None, density=None):
-    """DTFE density at the cell centres of a regular mesh over a periodic box.
-
-    Parameters
-    ----------
-    positions : array_like (N, D)
-        Particle positions.
-    masses : array_like (N,) or float
-        Particle masses.
-    box : float or array_like (D,)
-        Periodic box side(s).
-    ngrid : int
-        Cells per side.
-    tess, density : optional
-        The tessellation and the DTFE densities, if already computed.
-
-    Returns
-    -------
-    ndarray (ngrid,) * D
-        The density, indexed [i, j, k] along x, y, z.
-    """
-    x, m, b = check_particles(positions, masses, box)
-    if b is None:
-        raise ValueError("dtfe_grid needs a periodic box")
-    axes = [(np.arange(ngrid) + 0.5) * b[k] / ngrid for k in range(len(b))]
-    pts = np.stack([g.ravel() for g in np.meshgrid(*axes, indexing="ij")], axis=1)
-    return dtfe_field(x, m, pts, b, tess=tess, density=density).reshape((ngrid,) * len(b))

@@ -208,6 +208,36 @@ def locate_points(points, vpos, simplices, neighbors, start, tol):
     return found, bary
 
 
+
+@njit(cache=True, parallel=True)
+def simplex_gradients(points, simplices, values):
+    """Constant gradient inside every simplex of the linear interpolant of vertex values (paper Eq. 5).
+
+    grad[m, c, j] = d f_c / d x_j = sum_{k>=1} (f_c[x_k] - f_c[x_0]) cof_k[j] / det(E), the cofactor rows of
+    E = [x_k - x_0] over its determinant being the gradients of the barycentric coordinates (docs/dtfe.md
+    §3); exact for linear fields. points (P, D), simplices (M, D+1) into points, values (P, C).
+    Flat simplices get NaN.
+    """
+    m, k = simplices.shape
+    d = points.shape[1]
+    nc = values.shape[1]
+    grad = np.empty((m, nc, d))
+    for s in prange(m):
+        x = np.empty((k, d))
+        cof = np.zeros((k, d))
+        for a in range(k):
+            for j in range(d):
+                x[a, j] = points[simplices[s, a], j]
+        det = _cofactors(x, cof)
+        base = simplices[s, 0]
+        for c in range(nc):
+            for j in range(d):
+                acc = 0.0
+                for a in range(1, k):
+                    acc += (values[simplices[s, a], c] - values[base, c]) * cof[a, j]
+                grad[s, c, j] = acc / det if det != 0.0 else np.nan
+    return grad
+
 # ------------------------------------------------------------------------------ sums over vertex stars
 
 @njit(cache=True)

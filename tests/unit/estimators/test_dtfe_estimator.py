@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from dtfehydro import dtfe_density, dtfe_field, dtfe_interpolate, dtfe_slice
-from dtfehydro.estimators.dtfe import dtfe_grid
+from dtfehydro.estimators.grids import dtfe_grid
 
 
 @pytest.mark.parametrize("d", [1, 2, 3])
@@ -38,7 +38,7 @@ def test_slice_and_grid_conserve_mass():
     img, extent = dtfe_slice(x, 1.0 / 4000, 1.0, npix=128)
     assert img.shape == (128, 128) and extent == (0.0, 1.0, 0.0, 1.0)
     assert abs(img.mean() - 1.0) < 0.02
-    grid = dtfe_grid(rng.random((3000, 3)), 1.0 / 3000, 1.0, 24)
+    grid = dtfe_grid(rng.random((3000, 3)), 1.0 / 3000, 1.0, 24)["density"]
     assert grid.shape == (24, 24, 24) and abs(grid.mean() - 1.0) < 0.03
 
 
