@@ -1,17 +1,16 @@
 # The paper's case study (Sect. 3): a periodic 0.6 kpc box of neutral gas at n_H = 0.3 cm^-3 and
-# T = 1e4 K, 64,000 particles from a DTFE glass (relaxed on first use, ~5 min, kept in runs/glass/; a
-# tiled glass such as glass_n: 8000 with glass_tiles: 2 evolves identically in every tile), Dalgarno &
-# McCray-type cooling with the electron fraction from ionization balance, and photoelectric heating by
-# a 1.7 G0 FUV field. n_H = 0.3 lies in the thermally unstable range of this model (dtfehydro thermo
-# equilibrium), so the box turns two-phase.
-# The paper says its parameters were "chosen such that" the box goes two-phase; the free one here is the
-# cosmic-ray ionization rate. Fi's 1.8e-17 s^-1 makes the instability grow too slowly to separate the
-# phases in 200 Myr at this resolution; 1.5e-16 s^-1 (within the range measured in diffuse clouds) gives
-# the fastest growth at the resolved scales (e-folding 4-5 Myr) and a two-phase box after 40-50 Myr,
-# not the paper's ~15 Myr: cooling from 1e4 K to equilibrium alone takes ~15 Myr (README).
+# T = 1e4 K, 64,000 particles from a DTFE glass (relaxed on first use, ~2 min, kept in runs/glass/; a
+# tiled glass such as glass_n: 8000 with glass_tiles: 2 evolves identically in every tile), and the
+# cooling and heating of the first author's code Fi with its legacy switches (docs/cooling.md §7):
+# Dalgarno & McCray-type cooling at a fixed electron fraction 0.1, photoelectric heating by a 1.7 G0 FUV
+# field with the constant efficiency 0.05, no cosmic rays. Nothing is tuned: n_H = 0.3 is thermally
+# unstable in this model (dtfehydro thermo equilibrium --config configs/ism_two_phase.yaml) and the box
+# is two-phase at 15 Myr (README). Thermal conduction resolves the Field length
+# (-P Conduction:model:none to switch it off).
 # Run in the SPH mode as the paper did; -P Hydro:scheme:dtfe for the DTFE mode. Then, e.g.:
-#   dtfehydro phase runs/ism_two_phase/snapshot_00{00,01,02,03}.hdf5 --out runs/ism_two_phase/phase.png
-#   dtfehydro compare runs/ism_two_phase/snapshot_0010.hdf5 --out runs/ism_two_phase/compare
+#   dtfehydro phase runs/ism_two_phase/snapshot_00{00,02,04,06,08}.hdf5 --out runs/ism_two_phase/phase.png
+#   dtfehydro structures runs/ism_two_phase/snapshot_0006.hdf5
+#   dtfehydro compare runs/ism_two_phase/snapshot_0006.hdf5 --out runs/ism_two_phase/compare
 MetaData:
   run_name: ism_two_phase
 
@@ -22,7 +21,7 @@ InternalUnitSystem:            # kpc, 1e10 Msun, km/s: what yt assumes for GADGE
 
 TimeIntegration:
   time_begin: 0.0
-  time_end: "50 Myr"
+  time_end: "20 Myr"
   CFL_condition: 0.3
   dt_min: "1e-7 Myr"
   dt_max: "0.25 Myr"
@@ -38,10 +37,18 @@ Hydro:
 Cooling:
   model: dm72
   G0: 1.7
-  cosmic_ray_ionization_rate: 1.5e-16   # s^-1 per H atom
+  electron_fraction: 0.1
+  photoelectric_efficiency: constant
+  photoelectric_epsilon: 0.05
+  cosmic_ray_ionization_rate: 0.0
   minimal_temperature: "10 K"
   mean_molecular_weight: 1.2727272727272727   # neutral gas, He/H = 0.1
   hydrogen_mass_fraction: 0.7142857142857143  # 1.4 m_H per H nucleus
+
+Conduction:                    # resolves the Field length (docs/cooling.md §12); model: none to switch off
+  model: neutral
+  kappa_0: 2.5e3               # erg s^-1 cm^-1 K^-3/2, neutral gas (Parker 1953)
+  kappa_floor: 2.5e9           # erg s^-1 cm^-1 K^-1: lambda_F = 7.4 pc at n_H = 0.3, 5000 K; 2 pi lambda_F = 3 spacings
 
 InitialConditions:
   generator: ism_box
@@ -58,7 +65,7 @@ Snapshots:
   basename: snapshot
   subdir: .
   time_first: 0.0
-  delta_time: "5 Myr"
+  delta_time: "2.5 Myr"
 
 Statistics:
   delta_time: "0.1 Myr"

@@ -126,6 +126,8 @@ def _compare_text(summary):
     for r in summary["sectors"]:
         lines.append(f"{r['sector']}: {r['name']:<29s} {r['count']:7d} {r['mass_fraction']:9.3f} "
                      f"{num(r['ratio_median'], 15)} {num(r['ratio_p05'], 7)} {num(r['ratio_p95'], 7)}")
+    lines.append(f"particles whose DTFE and SPH densities differ by a factor >= 5: "
+                 f"{summary['ratio']['factor_5_fraction']:.4f}")
     if summary.get("truth"):
         lines.append(f"{'median |log10 rho/rho_true|':<32s} {'count':>7s} {'DTFE':>7s} {'SPH':>7s}  closer")
         for group in ("by_structure", "by_sector"):
@@ -134,6 +136,27 @@ def _compare_text(summary):
                              f"{num(r['median_abs_log_err_sph'], 7)}  {r['closer']}")
     lines.append(f"figures and tables in {summary['out_dir']}")
     return "\n".join(lines)
+
+
+def _cmd_grid(args):
+    from .analysis.grid_fields import grid_snapshot
+
+    summary = grid_snapshot(args.snapshot, args.output, args.n[0] if len(args.n) == 1 else args.n, args.fields,
+                            args.method, region=args.region, average=args.average, samples=args.samples,
+                            seed=args.seed, scalars=args.scalar, png=args.png, slice_axis=args.slice_axis,
+                            slice_index=args.slice_index)
+    if args.json:
+        print(json.dumps(summary, indent=2))
+        return 0
+    print(f"grid {' x '.join(map(str, summary['dims']))} over {summary['left']} - {summary['right']}, method "
+          f"{summary['method']}, {'cell averages' if summary['average'] else 'cell centres'}")
+    for name, st in summary["fields"].items():
+        rng = "all NaN" if st["mean"] is None else f"min {st['min']:.6g}, mean {st['mean']:.6g}, max {st['max']:.6g}"
+        print(f"{name:18s} {str(tuple(st['shape'])):22s} {rng}, NaN cells {st['nan cells']}")
+    for path in summary["pictures"]:
+        print(f"picture: {path}")
+    print(f"wrote {summary['file']}")
+    return 0
 
 
 def _cmd_ics(args):
@@ -192,6 +215,11 @@ def _cmd_thermo(args):
     print(f"model {label}: P_max/k = {summary['P_max_over_k']:.5g} K cm^-3, P_min/k = "
           f"{summary['P_min_over_k']:.5g} K cm^-3, thermally unstable for {lo:.4g} < n_H < {hi:.4g} cm^-3"
           if lo is not None else f"model {label}: no thermally unstable range")
+    phases = summary["two_phase"]
+    if phases and phases["warm"] and phases["cold"]:
+        (nw, tw), (nc, tc) = phases["warm"], phases["cold"]
+        print(f"two phases at P/k = {phases['P_over_k']:.4g} K cm^-3: warm n_H = {nw:.3g} cm^-3, T = {tw:.4g} K; "
+              f"cold n_H = {nc:.3g} cm^-3, T = {tc:.3g} K")
     print(f"plot: {out}")
     return 0
 
@@ -213,6 +241,36 @@ def _cmd_phase(args):
                   f"{r['contrast_max']:.3g}, T {r['T_min']:.3g} - {r['T_max']:.3g} K")
         if args.out:
             print(f"plot: {args.out}")
+    return 0
+
+
+def _cmd_structures(args):
+    from .analysis.phase import phase_state
+    from .analysis.structures import SHAPES, find_structures, structure_summary
+    from .io.snapshot import read_snapshot
+
+    if args.threshold <= 0 or args.min_members < 2 or not 0 < args.axis_ratio < 1:
+        raise ValueError("--threshold must be > 0, --min-members >= 2 and --axis-ratio in (0, 1)")
+    rows = []
+    for path in args.snapshots:
+        snap = read_snapshot(path)
+        _, temp, _ = phase_state(snap)
+        if snap.density is None:
+            raise ValueError(f"{path}: holds no densities")
+        found = find_structures(snap.positions, snap.masses, snap.density, snap.box, threshold=args.threshold,
+                                temperature=temp, temperature_max=args.temperature_max,
+                                min_members=args.min_members, axis_ratio=args.axis_ratio)
+        rows.append({"file": path, "time": float(snap.time), **structure_summary(found)})
+    if args.json:
+        print(json.dumps(rows, indent=2))
+        return 0
+    for r in rows:
+        shapes = ", ".join(f"{k} {r['shapes'][k]['count']} ({r['shapes'][k]['mass_fraction']:.3f})" for k in SHAPES)
+        print(f"{r['file']}: {r['structures']} structures above {args.threshold:g} x mean density, particles per "
+              f"structure median {r['particles_median']:g} (quartiles {r['particles_quartiles'][0]:g}-"
+              f"{r['particles_quartiles'][1]:g}, max {r['particles_max']}), {r['resolved_32']} with >= 32; mass "
+              f"fraction {r['mass_fraction']:.3f}; isolated particles {r['isolated_particles']} "
+              f"({r['isolated_mass_fraction']:.3f}); shapes (mass fraction): {shapes}")
     return 0
 
 
@@ -263,7 +321,11 @@ def _cmd_bench(args):
         result = bench_kinetic(args.n, steps=args.steps, seed=args.seed, flow=args.flow)
         print(json.dumps(result, indent=2)) if args.json else _print_kinetic(result)
         return 0
-    if args.what == "density":
+    if args.what == "grid":
+        from .bench.grid import bench_grid
+
+        result = bench_grid(args.n, args.ngrid, seed=args.seed, samples=args.samples)
+    elif args.what == "density":
         result = bench_density(args.n, args.dim, seed=args.seed, npix=args.npix)
     else:
         result = bench_step(args.n, args.dim, steps=args.steps, seed=args.seed)
@@ -283,6 +345,7 @@ def build_parser():
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
     _add_run_commands(sub)
     _add_snapshot_commands(sub)
+    _add_grid_command(sub)
     _add_ics_command(sub)
     _add_ism_commands(sub)
     _add_bench_commands(sub)
@@ -358,6 +421,34 @@ def _add_snapshot_commands(sub):
     c.set_defaults(func=_cmd_compare)
 
 
+def _add_grid_command(sub):
+    """grid."""
+    g = sub.add_parser("grid", help="DTFE density, velocity and its gradients on a regular grid",
+                       description="Interpolate a snapshot's density, velocity, velocity gradient, divergence, "
+                                   "vorticity and shear (and scalars) to a regular grid with DTFE (Cautun & van de "
+                                   "Weygaert 2011; docs/grids.md), at the cell centres or averaged over each cell, "
+                                   "or with SPH/CIC/TSC/NGP for comparison; the HDF5 output opens in yt.")
+    g.add_argument("snapshot")
+    g.add_argument("--n", type=int, nargs="+", default=[64], help="cells per axis: one value or one per axis")
+    g.add_argument("--fields", nargs="+", default=["density"], metavar="FIELD",
+                   help="density velocity velocity_gradient divergence vorticity shear (default density)")
+    g.add_argument("--scalar", action="append", default=[], metavar="NAME",
+                   help="also grid this per-particle array (InternalEnergy or a /PartType0 dataset; repeatable)")
+    g.add_argument("--method", default="dtfe", help="dtfe (default), sph, cic, tsc or ngp")
+    g.add_argument("--average", action="store_true", help="average over each cell (Monte Carlo) instead of "
+                                                           "the value at its centre")
+    g.add_argument("--samples", type=int, default=20, help="random points per cell for --average (default 20)")
+    g.add_argument("--seed", type=int, default=0, help="seed of the --average sampling (default 0)")
+    g.add_argument("--region", type=float, nargs="+", metavar="X0 X1",
+                   help="x0 x1 y0 y1 [z0 z1] in code lengths (default the box, or the particles' bounding box)")
+    g.add_argument("-o", "--output", help="output HDF5 file (default SNAPSHOT_grid.hdf5)")
+    g.add_argument("--png", action="store_true", help="slice pictures OUT_<field>.png next to the output")
+    g.add_argument("--slice-axis", type=int, default=2, help="3D: normal of the pictured plane (default 2 = z)")
+    g.add_argument("--slice-index", type=int, default=None, help="3D: cell index of the plane (default middle)")
+    g.add_argument("--json", action="store_true", help="print the summary as JSON")
+    g.set_defaults(func=_cmd_grid)
+
+
 def _add_ics_command(sub):
     """ics synthetic, ics glass."""
     i = sub.add_parser("ics", help="generate initial conditions", description="Generate initial conditions.")
@@ -404,9 +495,21 @@ def _add_ism_commands(sub):
     ph.add_argument("--json", action="store_true")
     ph.set_defaults(func=_cmd_phase)
 
+    st = sub.add_parser("structures", help="dense structures of a snapshot: count, sizes, shapes, mass fractions",
+                        description="Friends-of-friends on the Delaunay graph of the particles denser than "
+                                    "THRESHOLD x the mean density (docs/structures.md); shapes from the inertia "
+                                    "tensor (clump, filament, sheet).")
+    st.add_argument("snapshots", nargs="+", metavar="SNAPSHOT")
+    st.add_argument("--threshold", type=float, default=10.0, help="density threshold / mean density (default 10)")
+    st.add_argument("--temperature-max", type=float, default=None, help="also require T below this [K]")
+    st.add_argument("--min-members", type=int, default=2, help="smallest group that counts (default 2)")
+    st.add_argument("--axis-ratio", type=float, default=0.5, help="axis ratio separating the shapes (default 0.5)")
+    st.add_argument("--json", action="store_true")
+    st.set_defaults(func=_cmd_structures)
+
 
 def _add_bench_commands(sub):
-    """bench density, step, noise, kinetic, scaling."""
+    """bench density, step, noise, kinetic, grid, scaling."""
     b = sub.add_parser("bench", help="benchmarks", description="Benchmarks of the pipeline stages.")
     bsub = b.add_subparsers(dest="what", required=True, metavar="WHAT")
     bd = bsub.add_parser("density", help="DTFE and SPH density pipeline vs the plain-scipy baseline",
@@ -442,6 +545,14 @@ def _add_bench_commands(sub):
     bk.add_argument("--steps", type=int, default=5, help="hydro steps (default 5)")
     bk.add_argument("--flow", choices=("smooth", "random"), default="smooth")
     _bench_options(bk)
+    bg = bsub.add_parser("grid", help="DTFE grid of density, velocity and gradients vs the particle densities",
+                         description="Wall times of a DTFE grid of density, velocity and velocity gradient (and "
+                                     "optionally cell averages) from random periodic 3D particles, against the "
+                                     "particle-density pipeline (dtfe_density) in the same run.")
+    bg.add_argument("--n", type=int, default=64000, help="particles (default 64000)")
+    bg.add_argument("--ngrid", type=int, default=128, help="cells per axis (default 128)")
+    bg.add_argument("--samples", type=int, default=0, help="also time cell averages with this many samples")
+    _bench_options(bg)
     bc = bsub.add_parser("scaling", help="time per particle against N in 2D and 3D, with a plot",
                          description="Density pipeline (Bowyer-Watson and Qhull), plain-scipy baseline and one "
                                      "hydro step of each scheme at every N and D; prints microseconds per "

@@ -12,6 +12,7 @@ import copy
 
 import yaml
 
+from .cooling.conduction import CONDUCTION_PARAMETERS
 from .cooling.factory import COOLING_PARAMETERS
 from .ics.generators import GENERATORS
 from .parameters import Key, non_negative, positive, suggest, validate_section
@@ -61,6 +62,7 @@ SCHEMA = {
         "delta_time": Key(float, 0.0, non_negative, doc="0: a line every step", unit="time"),
     },
     "Cooling": COOLING_PARAMETERS,
+    "Conduction": CONDUCTION_PARAMETERS,
     "Restarts": {
         "enable": Key(bool, True, doc="write checkpoints"),
         "subdir": Key(str, "restart"),

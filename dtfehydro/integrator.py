@@ -16,7 +16,9 @@ round-off in every step, also across re-triangulations. Discretisation error goe
 
 Radiative cooling and heating (``thermal``) are operator-split around the hydro step (Strang): half a
 step at fixed density before the first kick and half after the second. The radiated and injected
-energies are accumulated in the state, so E_total + radiated - injected stays constant.
+energies are accumulated in the state, so E_total + radiated - injected stays constant. Thermal
+conduction (``conduction``) is split the same way, each half step before the cooling, in its own
+explicit sub-steps; it conserves the internal energy exactly (docs/cooling.md §12).
 """
 from dataclasses import dataclass, field
 
@@ -71,11 +73,14 @@ class Integrator:
     thermal : callable, optional
         ``thermal(u, rho, dt) -> (u_new, radiated, injected)`` (specific energies), the radiative source
         terms at fixed density (:func:`dtfehydro.cooling.factory.make_thermal`); None for adiabatic runs.
+    conduction : ThermalConduction, optional
+        Thermal conduction (:func:`dtfehydro.cooling.conduction.make_conduction`); None for none.
     """
 
-    def __init__(self, scheme, cfl=0.3, dt_min=1e-12, dt_max=np.inf, thermal=None):
+    def __init__(self, scheme, cfl=0.3, dt_min=1e-12, dt_max=np.inf, thermal=None, conduction=None):
         self.scheme = scheme
         self.thermal = thermal
+        self.conduction = conduction
         self.cfl = float(cfl)
         self.dt_min = float(dt_min)
         self.dt_max = float(dt_max)
@@ -118,7 +123,10 @@ class Integrator:
         return v_new, u + du, F
 
     def _cool(self, state, geo, half_dt):
-        """Radiative source terms over half_dt at fixed density, accumulated in the state."""
+        """Thermal conduction, then the radiative source terms, over half_dt at fixed density (the radiated and
+        injected energies accumulated in the state)."""
+        if self.conduction is not None:
+            state.u = self.conduction.apply(self.scheme, geo, state.m, state.u, half_dt)
         if self.thermal is None:
             return
         state.u, radiated, injected = self.thermal(state.u, geo.density, half_dt)

@@ -254,7 +254,8 @@ def compare_snapshot(path, out_dir, *, axis=2, position=None, npix=512, slice_wi
     -------
     dict
         The summary: snapshot, out_dir, n, dim, box, mean_density, n_neighbours, slice (axis, position,
-        npix, extent, slice_width, sector_slab_width), ratio (median, p05, p95 over all particles),
+        npix, extent, slice_width, sector_slab_width), ratio (median, p05, p95 over all particles and the
+        fraction of particles whose two estimates differ by a factor >= 5),
         sectors (the :func:`~dtfehydro.analysis.sectors.sector_table`), truth
         (:func:`~dtfehydro.analysis.sectors.truth_table` or None), files (name -> path) and timings
         (seconds per stage).
@@ -283,7 +284,8 @@ def compare_snapshot(path, out_dir, *, axis=2, position=None, npix=512, slice_wi
         "slice": {"axis": int(axis) if snap.dim == 3 else None, "position": cut.position, "npix": int(npix),
                   "extent": list(cut.extent), "slice_width": w1, "sector_slab_width": w2},
         "ratio": {"median": float(np.median(data.ratio)), "p05": float(np.percentile(data.ratio, 5)),
-                  "p95": float(np.percentile(data.ratio, 95))},
+                  "p95": float(np.percentile(data.ratio, 95)),
+                  "factor_5_fraction": float(np.mean(np.maximum(data.ratio, 1.0 / data.ratio) >= 5.0))},
         "sectors": table, "truth": truth, "files": files, "timings": timings,
     })
     _write_json(files["summary_json"], summary)

@@ -11,7 +11,7 @@ from numba import njit
 from .rates import get_model, net_cooling
 
 __all__ = ["T_EQ_RANGE", "SUMMARY_GRID", "equilibrium_temperature", "EquilibriumCurve", "equilibrium_curve",
-           "equilibrium_summary"]
+           "two_phase", "equilibrium_summary"]
 
 T_EQ_RANGE = (10.0, 4.0e4)           # K, bracket of the equilibrium solver
 SUMMARY_GRID = np.logspace(-2.0, 4.0, 121)   # n_H grid of equilibrium_summary, 20 points per decade
@@ -147,6 +147,29 @@ def equilibrium_curve(n_grid=SUMMARY_GRID, model="dm72", branch: str = "warm") -
     return EquilibriumCurve(n, T, n * T, high * slope(high)[1], low * slope(low)[1], (low, high))
 
 
+def two_phase(curve: EquilibriumCurve, pressure_over_k=None) -> dict | None:
+    """The warm and cold stable phases at one pressure inside (P_min, P_max) (default their geometric mean):
+    ``{"P_over_k", "warm": (n_H, T), "cold": (n_H, T)}`` interpolated in log on the stable branches below and
+    above the unstable range, or None without an unstable range."""
+    if curve.unstable_n_H is None:
+        return None
+    p = math.sqrt(curve.P_min_over_k * curve.P_max_over_k) if pressure_over_k is None else float(pressure_over_k)
+    low, high = curve.unstable_n_H
+    out = {"P_over_k": p}
+    for name, sel in (("warm", curve.n_H < low), ("cold", curve.n_H > high)):
+        n, P, T = curve.n_H[sel], curve.P_eq_over_k[sel], curve.T_eq[sel]
+        ok = np.isfinite(P)
+        n, P, T = n[ok], P[ok], T[ok]
+        if len(P) < 2 or not P.min() <= p <= P.max():
+            out[name] = None
+            continue
+        order = np.argsort(P)
+        lp = np.log(p)
+        out[name] = (float(np.exp(np.interp(lp, np.log(P[order]), np.log(n[order])))),
+                     float(np.exp(np.interp(lp, np.log(P[order]), np.log(T[order])))))
+    return out
+
+
 def equilibrium_summary(model="dm72") -> dict:
     """JSON-ready equilibrium curve on a log grid 0.01 - 1e4 cm^-3 (missing values are None)."""
     c = equilibrium_curve(SUMMARY_GRID, model)
@@ -161,4 +184,5 @@ def equilibrium_summary(model="dm72") -> dict:
         "P_min_over_k": clean(c.P_min_over_k),
         "P_max_over_k": clean(c.P_max_over_k),
         "unstable_n_H": None if c.unstable_n_H is None else [float(v) for v in c.unstable_n_H],
+        "two_phase": two_phase(c),
     }

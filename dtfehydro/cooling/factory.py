@@ -22,6 +22,10 @@ COOLING_PARAMETERS = {
     "cosmic_ray_ionization_rate": Key(float, 1.8e-17, non_negative, doc="zeta per H atom [s^-1] (dm72)"),
     "electron_fraction": Key(float, 0.0, _electron_fraction,
                              doc="dm72: prescribed x_e; 0 = from ionization balance (default)"),
+    "photoelectric_efficiency": Key(str, "w95", choices=("w95", "constant"),
+                                    doc="dm72: eps(psi, T) of Wolfire et al. 1995, or constant (Gerritsen & Icke "
+                                        "1997, Fi's simple efficiency)"),
+    "photoelectric_epsilon": Key(float, 0.05, positive, doc="dm72: the constant efficiency eps"),
     "minimal_temperature": Key(float, 10.0, positive, unit="temperature"),
     "mean_molecular_weight": Key(float, MU_NEUTRAL, positive, doc="mu in m_H (neutral gas, He/H = 0.1)"),
     "hydrogen_mass_fraction": Key(float, X_H, _mass_fraction),
@@ -45,8 +49,10 @@ def cooling_model(cooling):
         return None
     if cooling["model"] == "ki02":
         return KI02()
+    constant = cooling["photoelectric_efficiency"] == "constant"
     return DM72(G0=cooling["G0"], zeta=cooling["cosmic_ray_ionization_rate"],
-                electron_fraction=cooling["electron_fraction"])
+                electron_fraction=cooling["electron_fraction"],
+                pe_efficiency=cooling["photoelectric_epsilon"] if constant else 0.0)
 
 
 def make_thermal(cooling, gamma, units):

@@ -99,7 +99,9 @@ class DM72:
     DM72 curves; Gerritsen & Icke 1997 use 0.1, FLASH-type ISM boxes 0.01).
 
     Heating per H: photoelectric Gamma_pe = 1e-24 eps(psi, T) G0 exp[-(T/2e4)^2] (W95 eq. 1-2 with Fi's
-    high-T cut-off, docs/cooling.md §6), psi = G0 sqrt(T)/n_e, plus cosmic rays zeta x_HI q_HI with
+    high-T cut-off, docs/cooling.md §6), psi = G0 sqrt(T)/n_e, or with ``pe_efficiency`` > 0 a constant
+    eps (Gerritsen & Icke 1997 and Fi's simple efficiency use 0.05: Gamma_pe = 8.5e-26 exp[-(T/2e4)^2]
+    erg/s at G0 = 1.7), plus cosmic rays zeta x_HI q_HI with
     q_HI = 6.5 + 26.4 sqrt(x_e/(x_e + 0.07)) eV (Draine 2011, eq. 30.1).
 
     Abundances default to undepleted solar values (Grevesse & Sauval 1998), as in DM72's curves and in Fi;
@@ -115,13 +117,15 @@ class DM72:
     iron: float = GS98["Fe"]
     grain_recombination: bool = False
     electron_fraction: float = 0.0    # > 0: prescribed x_e instead of the ionization balance
+    pe_efficiency: float = 0.0        # > 0: constant photoelectric efficiency instead of W95 eq. 2
     name = "dm72"
     kind = _DM72
 
     @property
     def params(self) -> np.ndarray:
         return np.array([self.G0, self.zeta, self.carbon, self.oxygen, self.silicon, self.iron,
-                         float(self.grain_recombination), self.electron_fraction], dtype=np.float64)
+                         float(self.grain_recombination), self.electron_fraction, self.pe_efficiency],
+                        dtype=np.float64)
 
 
 MODELS = {"dm72": DM72, "ki02": KI02}
@@ -180,7 +184,8 @@ def _cie(T):
 
 @njit(cache=True)
 def _dm72(n, T, p):
-    G0, zeta, a_c, a_o, a_si, a_fe, grain_rec, x_e_fixed = p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7]
+    G0, zeta, a_c, a_o, a_si, a_fe, grain_rec, x_e_fixed, eps_fixed = p[0], p[1], p[2], p[3], p[4], p[5], p[6], \
+        p[7], p[8]
     if x_e_fixed > 0.0:  # prescribed electron fraction (Gerritsen & Icke 1997 use 0.1), H+ makes up the rest
         x_e = x_e_fixed
         x = min(max(x_e - a_c, 0.0), 1.0)
@@ -192,7 +197,8 @@ def _dm72(n, T, p):
     rt = math.sqrt(T)
     t2 = T / 100.0
     psi = G0 * rt / n_e
-    heat = 1.0e-24 * _pe_eps(psi, T) * G0 * math.exp(-(T / 2.0e4) ** 2) \
+    eps = eps_fixed if eps_fixed > 0.0 else _pe_eps(psi, T)
+    heat = 1.0e-24 * eps * G0 * math.exp(-(T / 2.0e4) ** 2) \
         + zeta * (1.0 - x) * (6.5 + 26.4 * math.sqrt(x_e / (x_e + 0.07))) * EV
     if T >= _BLEND_HI:
         return _cie(T), heat, x_e

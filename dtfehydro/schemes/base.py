@@ -154,6 +154,24 @@ class HydroScheme(ABC):
             H per particle.
         """
 
+    def conductances(self, geo):
+        """The neighbour pairs of thermal conduction and their geometric conductances (docs/cooling.md §12):
+        div(kappa grad T) becomes m_i du_i/dt = sum_j G_ij chi_ij (u_j - u_i) over these pairs.
+
+        Parameters
+        ----------
+        geo : geometry
+            From :meth:`geometry`.
+
+        Returns
+        -------
+        i, j : ndarray (P,) int64
+            Every pair once.
+        G : ndarray (P,)
+            G_ij.
+        """
+        raise NotImplementedError(f"the {self.name} scheme has no thermal conduction")
+
     def auxiliary_fields(self):
         """Per-particle fields the scheme evolves from step to step, ``{snapshot dataset name: initial value}``
         (written to snapshots and checkpoints, so restarts continue them exactly). None by default.

@@ -9,6 +9,9 @@ with alpha_ij the mean of the particles' alpha_D (:class:`~dtfehydro.schemes.swi
 rho_ij the mean density and w_ij the normal relative velocity (the signal speed of SWIFT's SPHENIX). The
 flux is antisymmetric, so total energy is conserved exactly; it does not depend on velocities beyond w, so
 it enters the energy equation as a velocity-independent heating (``ForceTerms.heating``).
+
+:func:`face_conductances` gives the same faces, one per Delaunay edge, to the physical thermal conduction
+of :mod:`dtfehydro.cooling.conduction`.
 """
 import numpy as np
 from numba import njit, prange
@@ -62,3 +65,19 @@ def conduction_signal_speed(faces, rho, P, m, alpha, w, lengths):
     particle's conductance with the largest alpha_D, so that with the CFL time step dt K_i <= 2 C_CFL."""
     k = _coefficients(faces.ends, np.abs(faces.area), rho, P, np.full(len(m), alpha), w)
     return 0.5 * lengths * faces.sum(k, k) / m
+
+
+def face_conductances(faces, n):
+    """Thermal-conduction pairs of the Voronoi faces (docs/cooling.md §12): every Delaunay edge (i < j) once,
+    with its geometric conductance G_ij = A_ij / d_ij, A_ij the face area summed over its signed pieces.
+
+    Returns
+    -------
+    i, j : ndarray (E,) int64
+    G : ndarray (E,)
+    """
+    ends = faces.ends.reshape(-1, 2)
+    lo, hi = np.minimum(ends[:, 0], ends[:, 1]), np.maximum(ends[:, 0], ends[:, 1])
+    keys, inverse = np.unique(lo * np.int64(n) + hi, return_inverse=True)
+    G = np.bincount(inverse.ravel(), weights=(faces.area / faces.distance).ravel(), minlength=len(keys))
+    return keys // n, keys % n, G

@@ -38,6 +38,7 @@ from ..mesh.tessellator import Tessellator
 from ..mesh.voronoi import VoronoiFaces
 from ..parameters import Key, non_negative
 from .base import ForceTerms, HydroScheme
+from .conduction import face_conductances
 from .keys import FLIP_REMAP_KEYS, NOISE_KEYS, SHOCK_SWITCH_KEYS, TESSELLATION_KEYS
 from .noise import NoiseControl
 
@@ -59,6 +60,8 @@ class DTFEGeometry:
     density: np.ndarray     # rho_i (N,)
     faces: VoronoiFaces | None = None  # the Voronoi faces, when conduction or regularisation need them
     mass: np.ndarray | None = None     # m_i (N,), for densities with a volume offset
+    positions: np.ndarray | None = None  # x_i (N, D), to build the faces on demand
+    conduction_pairs: tuple | None = None  # (i, j, G_ij) of the thermal conduction, built on demand
 
     @property
     def n_elements(self):
@@ -126,7 +129,7 @@ class DTFEScheme(HydroScheme):
         vol, grad = volume_gradients(tess.vertex_coordinates(x))
         W = contiguous_volumes(tess, x, volumes=vol)
         faces = VoronoiFaces.of(tess, x, moments=self.noise.kappa > 0.0) if self.noise.needs_faces else None
-        return DTFEGeometry(tess, vol, grad, W, (tess.dim + 1) * m / W, faces, m)
+        return DTFEGeometry(tess, vol, grad, W, (tess.dim + 1) * m / W, faces, m, x)
 
     def volume_rates(self, geo, v):
         """dV_m/dt for velocities v (docs/dtfe.md §3)."""
@@ -247,6 +250,14 @@ class DTFEScheme(HydroScheme):
         Q = geo.tess.star_sum(q * rate)
         out = -(P * A + Q) / (geo.tess.dim + 1)
         return out if geo.faces is None else self.noise.energy_rate(geo.faces, terms, v, out)
+
+    def conductances(self, geo):
+        """Thermal conduction across the Voronoi faces of the tessellation (docs/cooling.md §12), built once per
+        geometry."""
+        if geo.conduction_pairs is None:
+            faces = geo.faces if geo.faces is not None else VoronoiFaces.of(geo.tess, geo.positions, moments=False)
+            geo.conduction_pairs = face_conductances(faces, len(geo.W))
+        return geo.conduction_pairs
 
     def support_radius(self, geo, m):
         """Radius H of a sphere holding the default SPH neighbour number at the DTFE density: the

@@ -315,6 +315,12 @@ class SPHScheme(HydroScheme):
         if self.shock is not None:
             self.shock.update(aux, self.velocity_divergence(geo, v), geo.h, self.sound_speed(geo, u), dt_previous)
 
+    def conductances(self, geo):
+        """Thermal conduction over the kernel pairs (Brookshaw 1985; docs/cooling.md §12):
+        G_ij = -2 m_i m_j (1/r) dW̄_ij/dr / (rho_i rho_j) >= 0."""
+        i, j, m, rho = geo.pair_i, geo.pair_j, geo.mass, geo.density
+        return i, j, -2.0 * m[i] * m[j] * geo.kernel_slope / (rho[i] * rho[j])
+
     def balsara_factors(self, geo, u, v):
         """Balsara (1995) f_i = |div v|_i / (|div v|_i + |curl v|_i + 1e-4 c_i/h_i), with the SPH estimates
         div v_i = -(1/rho_i) sum_j m_j v_ij.grad_i W̄_ij and curl v_i = (1/rho_i) sum_j m_j v_ij x grad_i W̄_ij."""

@@ -24,6 +24,7 @@ from ..estimators.kernels import neighbour_sphere_radius
 from ..mesh.tessellator import Tessellator
 from ..mesh.voronoi import VoronoiFaces
 from .base import ForceTerms, HydroScheme
+from .conduction import face_conductances
 from .faces import face_forces, face_volume_rates, max_compression, normal_velocities
 from .keys import MONAGHAN_KEYS, NOISE_KEYS, SHOCK_SWITCH_KEYS, TESSELLATION_KEYS
 from .noise import NoiseControl
@@ -36,6 +37,7 @@ class VPHGeometry:
     tess: object
     faces: VoronoiFaces
     density: np.ndarray  # m_i / V_i (N,)
+    conduction_pairs: tuple | None = None  # (i, j, G_ij) of the thermal conduction, built on demand
 
     @property
     def n_elements(self):
@@ -143,6 +145,12 @@ class VPHScheme(HydroScheme):
         visc = -0.5 * f.area * terms.viscosity * w
         out = -terms.pressure * f.sum(on_i, on_j) + f.sum(visc, visc)
         return self.noise.energy_rate(f, terms, vv, out)
+
+    def conductances(self, geo):
+        """Thermal conduction across the Voronoi faces (docs/cooling.md §12), built once per geometry."""
+        if geo.conduction_pairs is None:
+            geo.conduction_pairs = face_conductances(geo.faces, len(geo.density))
+        return geo.conduction_pairs
 
     def support_radius(self, geo, m):
         """Radius H of a sphere holding the default SPH neighbour number at the Voronoi density

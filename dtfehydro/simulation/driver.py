@@ -17,6 +17,7 @@ import numpy as np
 from tqdm import tqdm
 
 from ..config import dump_config
+from ..cooling.conduction import make_conduction
 from ..cooling.factory import make_thermal
 from ..integrator import Integrator, TimeStepError, conserved
 from ..io import checkpoint as ckpt
@@ -65,7 +66,9 @@ class Simulation:
         self.units = UnitSystem.from_config(cfg["InternalUnitSystem"])
         self.gamma = cfg["Hydro"]["adiabatic_index"]
         self.integrator = Integrator(self.scheme, ti["CFL_condition"], ti["dt_min"], ti["dt_max"],
-                                     thermal=make_thermal(cfg["Cooling"], self.gamma, self.units))
+                                     thermal=make_thermal(cfg["Cooling"], self.gamma, self.units),
+                                     conduction=make_conduction(cfg["Conduction"], self.gamma,
+                                                                cfg["Cooling"]["mean_molecular_weight"], self.units))
         self.restarts = cfg["Restarts"]
         self.restart_dir = os.path.normpath(os.path.join(self.dir, self.restarts["subdir"]))
         snap, info = (initial_snapshot(cfg), start_info(cfg)) if checkpoint is None else checkpoint

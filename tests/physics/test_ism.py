@@ -5,8 +5,9 @@ import yaml
 
 from dtfehydro.analysis.phase import phase_summary
 from dtfehydro.config import ConfigError, load_config
-from dtfehydro.cooling.equilibrium import equilibrium_curve, equilibrium_temperature
-from dtfehydro.cooling.rates import DM72, electron_fraction
+from dtfehydro.cooling.equilibrium import equilibrium_curve, equilibrium_temperature, two_phase
+from dtfehydro.cooling.factory import cooling_model
+from dtfehydro.cooling.rates import DM72, electron_fraction, gamma_heat
 from dtfehydro.io.statistics import read_statistics
 from dtfehydro.simulation.driver import Simulation
 from dtfehydro.simulation.initial import initial_snapshot
@@ -23,7 +24,7 @@ def test_paper_setup_in_code_units():
     cfg = load_config("configs/ism_two_phase.yaml", ["InitialConditions:parameters:glass_n:1000",
                                                      "InitialConditions:parameters:glass_tiles:4",
                                                      "InitialConditions:parameters:glass_file:"])
-    assert abs(cfg["TimeIntegration"]["time_end"] * 977.7922216807891 / 50.0 - 1) < 1e-9  # kpc/(km/s) = 977.79 Myr
+    assert abs(cfg["TimeIntegration"]["time_end"] * 977.7922216807891 / 20.0 - 1) < 1e-9  # kpc/(km/s) = 977.79 Myr
     snap = initial_snapshot(cfg)
     assert len(snap) == 64000 and np.allclose(snap.box, 0.6)
     assert abs(snap.masses[0] * 1e10 / 35.05 - 1) < 1e-3
@@ -55,21 +56,28 @@ def test_cooling_run_energy_budget(tmp_path, scheme):
     mom = np.stack([st["momentum_x"], st["momentum_y"], st["momentum_z"]])
     assert np.abs(mom).max() < 1e-12 * st["mass"][0] * np.sqrt(2 * st["internal_energy"][0] / st["mass"][0])
     s = phase_summary(snaps[-1])
-    t_eq = equilibrium_temperature(0.3, DM72(zeta=cfg["Cooling"]["cosmic_ray_ionization_rate"]))
-    assert t_eq < s["T_min"] and s["T_max"] < 8000  # cooled from 1e4 K towards T_eq(0.3) = 3012 K
+    t_eq = equilibrium_temperature(0.3, cooling_model(cfg["Cooling"]))
+    assert t_eq < s["T_min"] and s["T_max"] < 8000  # cooled from 1e4 K towards T_eq(0.3) = 359 K
 
 
 def test_ism_config_is_valid():
-    """The case study's model (zeta = 1.5e-16 s^-1) keeps n_H = 0.3 thermally unstable, with a warmer
-    equilibrium and a faster-growing instability than Fi's 1.8e-17 s^-1."""
+    """The case study's preset (x_e = 0.1, constant photoelectric efficiency 0.05, no cosmic rays; docs/cooling.md
+    §7): heating 8.5e-26 exp[-(T/2e4)^2] erg/s per H, n_H = 0.3 thermally unstable, and a warm (>= 6000 K)
+    and a cold (< 100 K) stable phase at a common pressure."""
     raw = yaml.safe_load(open("configs/ism_two_phase.yaml"))
     assert raw["Hydro"]["scheme"] == "sph" and raw["Cooling"]["model"] == "dm72"
     cfg = load_config("configs/ism_two_phase.yaml")
     assert cfg["Cooling"]["G0"] == 1.7 and cfg["Cooling"]["minimal_temperature"] == 10.0
-    model = DM72(zeta=cfg["Cooling"]["cosmic_ray_ionization_rate"])
-    low, high = equilibrium_curve(np.logspace(-2, 4, 241), model).unstable_n_H
+    model = cooling_model(cfg["Cooling"])
+    T = np.array([20.0, 300.0, 3000.0, 8000.0])
+    assert np.allclose(gamma_heat(0.3, T, model), 8.5e-26 * np.exp(-(T / 2e4) ** 2), rtol=1e-12)
+    assert np.allclose(electron_fraction(np.full(4, 0.3), T, model), 0.1)
+    curve = equilibrium_curve(np.logspace(-2, 4, 241), model)
+    low, high = curve.unstable_n_H
     assert low < 0.3 < high
-    assert 2500 < equilibrium_temperature(0.3, model) < 3500
+    phases = two_phase(curve, 1000.0)
+    assert phases["warm"][1] >= 6000.0 and phases["cold"][1] < 100.0
+    assert cfg["Conduction"]["model"] == "neutral" and cfg["Conduction"]["kappa_floor"] == 2.5e9
 
 
 def test_prescribed_electron_fraction_variant():

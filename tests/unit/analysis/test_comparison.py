@@ -41,6 +41,7 @@ def test_compare_snapshot_uniform_points(tmp_path):
     counts = {r["sector"]: r["count"] for r in s["sectors"]}
     assert counts[1] + counts[2] + counts[3] == n and counts[4] == 0
     assert 0.8 < s["ratio"]["median"] < 1.25
+    assert 0.0 <= s["ratio"]["factor_5_fraction"] < 0.01       # Poisson noise rarely differs by 5x
     assert s["truth"] is None and "fig3" not in s["files"]
     assert not (tmp_path / "u" / "truth.json").exists()
 

@@ -127,8 +127,10 @@ def test_thermo_equilibrium_json(tmp_path):
     out = _cli("thermo", "equilibrium", "--model", "ki02", "--json", "--out", str(tmp_path / "eq.png"))
     assert out.returncode == 0, out.stderr
     res = json.loads(out.stdout)
-    assert set(res) == {"n_H", "T_eq", "P_eq_over_k", "P_min_over_k", "P_max_over_k", "unstable_n_H"}
+    assert set(res) == {"n_H", "T_eq", "P_eq_over_k", "P_min_over_k", "P_max_over_k", "unstable_n_H", "two_phase"}
     assert abs(res["P_max_over_k"] / 5007 - 1) < 5e-3 and abs(res["P_min_over_k"] / 1597 - 1) < 5e-3
+    warm, cold = res["two_phase"]["warm"], res["two_phase"]["cold"]      # at P/k = sqrt(1597 x 5007) = 2828
+    assert warm[0] < 0.99 < 8.68 < cold[0] and warm[1] > 5000 and cold[1] < 200
     assert res["n_H"][0] == 0.01 and abs(res["n_H"][-1] - 1e4) < 1e-6 and (tmp_path / "eq.png").exists()
 
 
@@ -160,7 +162,7 @@ def test_phase_and_equilibrium_use_the_run_cooling_model(tmp_path):
     from dtfehydro.cli import _cooling_of, _run_config_near
 
     model, mu, x_h, _ = _cooling_of("configs/ism_two_phase.yaml", "dm72")
-    assert model.zeta == 1.5e-16 and mu == pytest.approx(1.4 / 1.1) and x_h == pytest.approx(1 / 1.4)
+    assert model.electron_fraction == 0.1 and model.pe_efficiency == 0.05 and mu == pytest.approx(1.4 / 1.1) and x_h == pytest.approx(1 / 1.4)
     default, _, _, _ = _cooling_of(None, "dm72")
     assert default.zeta == 1.8e-17
     (tmp_path / "used_parameters.yml").write_text(open("configs/ism_two_phase.yaml").read())

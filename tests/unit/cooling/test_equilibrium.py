@@ -58,7 +58,7 @@ def test_dm72_puts_initial_density_inside_unstable_range():
 @pytest.mark.parametrize("model", ["dm72", "ki02"])
 def test_equilibrium_summary_and_plot(model, tmp_path):
     s = equilibrium.equilibrium_summary(model)
-    assert list(s) == ["n_H", "T_eq", "P_eq_over_k", "P_min_over_k", "P_max_over_k", "unstable_n_H"]
+    assert list(s) == ["n_H", "T_eq", "P_eq_over_k", "P_min_over_k", "P_max_over_k", "unstable_n_H", "two_phase"]
     assert s["n_H"][0] == pytest.approx(0.01) and s["n_H"][-1] == pytest.approx(1e4)
     assert len(s["n_H"]) == len(s["T_eq"]) == len(s["P_eq_over_k"])
     assert all(isinstance(v, float) for v in s["T_eq"])
@@ -66,3 +66,15 @@ def test_equilibrium_summary_and_plot(model, tmp_path):
     path = tmp_path / f"eq_{model}.png"
     fig = equilibrium_plot.plot_equilibrium(model, path)
     assert path.stat().st_size > 10000 and len(fig.axes) == 2
+
+
+def test_two_phase_states_lie_on_the_stable_branches():
+    """ki02 at P/k = 3000 (inside 1597 - 5007): a warm state below n_H = 0.99 and a cold one above 8.68, each
+    an equilibrium (T = T_eq(n)) at that pressure (n T = 3000) to the interpolation error of the grid."""
+    c = equilibrium.equilibrium_curve(np.logspace(-2, 4, 481), "ki02")
+    phases = equilibrium.two_phase(c, 3000.0)
+    for name, (n, T) in (("warm", phases["warm"]), ("cold", phases["cold"])):
+        assert n * T == pytest.approx(3000.0, rel=1e-3)
+        assert T == pytest.approx(float(equilibrium.equilibrium_temperature(n, "ki02")), rel=2e-3), name
+    assert phases["warm"][0] < 0.99 and phases["cold"][0] > 8.68
+    assert equilibrium.two_phase(c, 100.0)["cold"] is None          # below P_min only the warm phase exists

@@ -1,0 +1,69 @@
+"""The structure finder on planted structures of known size and shape (docs/structures.md)."""
+import numpy as np
+
+from dtfehydro.analysis.structures import SHAPES, find_structures, structure_summary
+
+
+def planted(seed=3):
+    """A periodic unit box: 3000 background points (density 1) and four dense structures (density 100):
+    a ball of 300 points straddling the x = 0 face, a filament of 200, a sheet of 400, one lone point."""
+    rng = np.random.default_rng(seed)
+    background = rng.random((3000, 3))
+    ball = rng.normal(0.0, 0.03, (300, 3)) + [0.0, 0.5, 0.5]
+    t = np.linspace(0.1, 0.9, 200)
+    filament = np.stack([np.full(200, 0.25), t, np.full(200, 0.25)], 1) + rng.normal(0, 0.003, (200, 3))
+    uv = rng.random((400, 2)) * 0.3
+    sheet = np.stack([0.5 + uv[:, 0], np.full(400, 0.8), 0.5 + uv[:, 1]], 1) + rng.normal(0, 0.002, (400, 3))
+    lone = np.array([[0.75, 0.2, 0.8]])
+    x = np.concatenate([background, ball, filament, sheet, lone]) % 1.0
+    rho = np.concatenate([np.ones(3000), np.full(901, 100.0)])
+    return x, rho
+
+
+def test_planted_structures_are_found_with_their_shapes():
+    x, rho = planted()
+    n = len(x)
+    m = np.full(n, 1.0 / n)
+    st = find_structures(x, m, rho, np.ones(3), threshold=10.0)
+    assert list(st.members) == [400, 300, 200]
+    assert [SHAPES[k] for k in st.shape] == ["sheet", "clump", "filament"]
+    assert st.isolated == 1
+    # the ball straddles the periodic face: its centre is at x = 0 (mod 1) and its axes ~ 0.03 each
+    ball = 1
+    assert min(st.centre[ball, 0], 1 - st.centre[ball, 0]) < 0.01
+    assert np.allclose(st.axes[ball], 0.03, rtol=0.2)
+    assert st.axes[2, 0] > 0.2 and st.axes[2, 1] < 0.01          # filament: one long axis
+    summary = structure_summary(st)
+    assert summary["structures"] == 3 and summary["particles_median"] == 300
+    assert np.isclose(summary["mass_fraction"], 900 / n)
+    assert summary["shapes"]["sheet"]["count"] == 1
+    assert (st.label >= 0).sum() == 900
+
+
+def test_threshold_and_temperature_cut():
+    x, rho = planted()
+    m = np.full(len(x), 1.0 / len(x))
+    assert len(find_structures(x, m, rho, np.ones(3), threshold=1e4).members) == 0
+    T = np.where(np.arange(len(x)) < 3300, 50.0, 5000.0)   # only the ball is cold
+    st = find_structures(x, m, rho, np.ones(3), threshold=10.0, temperature=T, temperature_max=300.0)
+    assert list(st.members) == [300]
+
+
+def test_structures_command(tmp_path, capsys):
+    """`dtfehydro structures SNAPSHOT --json` on the planted set; a bad threshold is a one-line error, exit 2."""
+    import json
+
+    from dtfehydro.cli import main
+    from dtfehydro.io.snapshot import Snapshot, write_snapshot
+
+    x, rho = planted()
+    n = len(x)
+    snap = Snapshot(x, np.zeros_like(x), np.full(n, 1.0 / n), np.ones(n), np.arange(n), np.ones(3), density=rho)
+    path = str(tmp_path / "s.hdf5")
+    write_snapshot(path, snap)
+    assert main(["structures", path, "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    assert rows[0]["structures"] == 3 and rows[0]["particles_max"] == 400 and rows[0]["isolated_particles"] == 1
+    assert main(["structures", path, "--threshold", "-1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--threshold" in err[0]
