@@ -83,6 +83,7 @@ def find_structures(positions, masses, density, box=None, *, threshold=10.0, tem
     Parameters
     ----------
     positions : ndarray (N, D)
+        D = 2 or 3 (in 2D there are no sheets).
     masses, density : ndarray (N,)
     box : ndarray (D,) or None
         Periodic box sides; None for an open set.
@@ -102,6 +103,8 @@ def find_structures(positions, masses, density, box=None, *, threshold=10.0, tem
     """
     x = np.asarray(positions, dtype=np.float64)
     n, d = x.shape
+    if d not in (2, 3):
+        raise ValueError(f"structures need a 2D or 3D particle set, got {d}D")
     m = np.broadcast_to(np.asarray(masses, dtype=np.float64), (n,))
     rho = np.asarray(density, dtype=np.float64)
     boxv = None if box is None else np.broadcast_to(np.asarray(box, dtype=np.float64), (d,))

@@ -40,6 +40,23 @@ def test_planted_structures_are_found_with_their_shapes():
     assert (st.label >= 0).sum() == 900
 
 
+def test_two_dimensional_filament_and_clump_and_1d_refused():
+    """In 2D a strip of dense particles is a filament and a disc a clump; a 1D set is refused."""
+    import pytest
+
+    rng = np.random.default_rng(5)
+    background = rng.random((2000, 2))
+    disc = rng.normal(0.0, 0.02, (150, 2)) + 0.5
+    strip = np.stack([np.linspace(0.1, 0.5, 150), np.full(150, 0.15)], 1) + rng.normal(0, 0.0005, (150, 2))
+    x = np.concatenate([background, disc, strip]) % 1.0
+    rho = np.concatenate([np.ones(2000), np.full(300, 100.0)])
+    st = find_structures(x, np.full(len(x), 1.0 / len(x)), rho, np.ones(2))
+    assert sorted(st.members) == [150, 150]
+    assert sorted(SHAPES[k] for k in st.shape) == ["clump", "filament"]
+    with pytest.raises(ValueError, match="2D or 3D"):
+        find_structures(np.random.default_rng(0).random((100, 1)), 1.0, np.ones(100), np.ones(1))
+
+
 def test_threshold_and_temperature_cut():
     x, rho = planted()
     m = np.full(len(x), 1.0 / len(x))
