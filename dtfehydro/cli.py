@@ -326,7 +326,7 @@ def _cmd_bench(args):
 
         result = bench_grid(args.n, args.ngrid, seed=args.seed, samples=args.samples)
     elif args.what == "density":
-        result = bench_density(args.n, args.dim, seed=args.seed, npix=args.npix)
+        result = bench_density(args.n, args.dim, seed=args.seed, npix=args.npix, repeat=args.repeat)
     else:
         result = bench_step(args.n, args.dim, steps=args.steps, seed=args.seed)
         if args.memory:
@@ -514,10 +514,13 @@ def _add_bench_commands(sub):
     bsub = b.add_subparsers(dest="what", required=True, metavar="WHAT")
     bd = bsub.add_parser("density", help="DTFE and SPH density pipeline vs the plain-scipy baseline",
                          description="Per-stage wall times of the DTFE and SPH density pipelines, and the plain "
-                                     "scipy baseline (15%% ghost copies + scipy Delaunay + np.add.at) in the same run.")
+                                     "scipy baseline (15%% ghost copies + scipy Delaunay + np.add.at) in the same run; the "
+                                     "SPH density against a scipy cKDTree k-NN query and pynbody's SPH density.")
     bd.add_argument("--n", type=int, default=64000)
     bd.add_argument("--dim", type=int, choices=(2, 3), default=3)
     bd.add_argument("--npix", type=int, default=256)
+    bd.add_argument("--repeat", type=int, default=3,
+                    help="SPH density and its anchors (cKDTree query, pynbody): best of REPEAT runs (default 3)")
     _bench_options(bd)
     bs = bsub.add_parser("step", help="seconds per hydro step of the DTFE and SPH schemes",
                          description="Wall time per kick-drift-kick step of the DTFE and SPH schemes on the same "

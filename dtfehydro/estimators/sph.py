@@ -8,20 +8,23 @@ the density is paper Eq. 2, the HK89 symmetrised sum (docs/sph.md §2)::
 with the M4 kernel of :mod:`dtfehydro.estimators.kernels` in the Monaghan convention (support radius 2h) and
 h_i set so that a fixed number of particles (counting i itself) lies inside 2 h_i.
 
-Periodic boxes use the minimum-image convention (scipy ``cKDTree(boxsize=...)``); every pair is
-counted once, at its minimum-image distance.
+Periodic boxes use the minimum-image convention; every pair is counted once, at its minimum-image distance.
+The neighbour lists come from the cell-list search of :mod:`~dtfehydro.estimators.neighbours`, which
+returns exactly the lists and distances of a ``scipy.spatial.cKDTree(boxsize=...)`` k-NN query.
+:func:`sph_gather_density` is the gather (non-symmetrised) density in pynbody's convention.
 """
 
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 from scipy.spatial import cKDTree
 
 from ..validation import check_particles
-from .kernels import m4_kernel, m4_w, neighbour_number
+from .kernels import m4_w, neighbour_number
+from .neighbours import knn
 
-__all__ = ["smoothing_lengths", "sph_density", "hk89_density", "sph_field"]
+__all__ = ["smoothing_lengths", "sph_density", "hk89_density", "sph_gather_density", "sph_field"]
 
 
 # --------------------------------------------------------------------------------------------
@@ -37,19 +40,13 @@ def _n_neighbours(n_neighbours, dim, npart):
 
 
 def _knn_smoothing(pos, box, n):
-    """k-NN query with k = n + 1; returns h, tree, distances and indices of the n inner neighbours."""
-    tree = cKDTree(pos, boxsize=box)
-    dist, idx = tree.query(pos, k=n + 1, workers=-1)
+    """k-NN query with k = n + 1 (:func:`~dtfehydro.estimators.neighbours.knn`, the same lists and distances as
+    a cKDTree query); returns h, distances and indices of the n inner neighbours."""
+    dist, idx = knn(pos, box, n + 1)
     # column 0 is the particle itself (distance 0); columns n-1 and n are the n-th and (n+1)-th.
     support = 0.5 * (dist[:, n - 1] + dist[:, n])
-    if box is not None and np.any(support > 0.5 * np.min(box)):
-        raise ValueError(
-            "kernel support 2h exceeds half the periodic box "
-            f"(max 2h = {support.max():.4g}, min(box)/2 = {0.5 * np.min(box):.4g}); "
-            "use more particles or fewer neighbours")
-    if np.any(support <= 0.0):
-        raise ValueError("zero smoothing length: more than n_neighbours coincident particles")
-    return 0.5 * support, tree, dist[:, :n], idx[:, :n]
+    _check_support(support, box)
+    return 0.5 * support, dist[:, :n], idx[:, :n]
 
 
 # --------------------------------------------------------------------------------------------
@@ -61,7 +58,8 @@ def smoothing_lengths(positions, box=None, n_neighbours=None):
     N_s = ``n_neighbours`` (default :data:`~dtfehydro.estimators.kernels.DEFAULT_NEIGHBOURS`) counts
     particle i itself.
     2 h_i is the midpoint between the distances to the N_s-th and (N_s+1)-th nearest particle
-    (self = 1st), from a single ``cKDTree`` k-NN query (``boxsize=box`` for periodic boxes).
+    (self = 1st), from a single k-NN query (:func:`~dtfehydro.estimators.neighbours.knn`: the lists and
+    distances of a ``cKDTree`` query, ``boxsize=box`` for periodic boxes).
 
     This is the fixed point of the HK89 / TreeSPH update h <- h/2 [1 + (N_s/N_i)^(1/D)], N_i the
     count inside 2h: the iteration stops exactly when N_i = N_s, i.e. for any 2h in
@@ -74,8 +72,8 @@ def smoothing_lengths(positions, box=None, n_neighbours=None):
     """
     pos, _, box = check_particles(positions, None, box)
     n = _n_neighbours(n_neighbours, pos.shape[1], pos.shape[0])
-    h, tree, _, _ = _knn_smoothing(pos, box, n)
-    return h, tree
+    h, _, _ = _knn_smoothing(pos, box, n)
+    return h, cKDTree(pos, boxsize=box)
 
 
 def sph_density(positions, masses, box=None, n_neighbours=None):
@@ -114,11 +112,64 @@ def hk89_density(pos, m, box, n):
     """:func:`sph_density` on validated arrays with n neighbours; also returns the k-NN lists (N, n)
     (row i: the particles within 2 h_i, i first), which the SPH hydro scheme builds its pairs from."""
     npart, dim = pos.shape
-    h, _, dist, idx = _knn_smoothing(pos, box, n)
-    w = m4_kernel(dist, h[:, None], dim)                       # W(r_ij, h_i), shape (N, n)
-    gather = (w * m[idx]).sum(axis=1)
-    scatter = np.bincount(idx.ravel(), weights=(w * m[:, None]).ravel(), minlength=npart)
+    h, dist, idx = _knn_smoothing(pos, box, n)
+    on_i, on_j = _pair_weights(dist, idx, h, m, dim)        # m_j W(r_ij, h_i) and m_i W(r_ij, h_i), (N, n)
+    gather = on_i.sum(axis=1)
+    scatter = np.bincount(idx.ravel(), weights=on_j.ravel(), minlength=npart)
     return 0.5 * (gather + scatter), h, idx
+
+
+@njit(cache=True, parallel=True)
+def _pair_weights(dist, idx, h, m, dim):
+    """m_j W(r_ij, h_i) and m_i W(r_ij, h_i) for every k-NN entry (the same products as the numpy
+    ``m4_kernel(dist, h[:, None]) * m[idx]``, bitwise), parallel over rows."""
+    n, k = dist.shape
+    on_i = np.empty((n, k))
+    on_j = np.empty((n, k))
+    for i in prange(n):
+        for t in range(k):
+            w = m4_w(dist[i, t], h[i], dim)
+            on_i[i, t] = w * m[idx[i, t]]
+            on_j[i, t] = w * m[i]
+    return on_i, on_j
+
+
+def sph_gather_density(positions, masses, box=None, n_neighbours=None):
+    """Gather SPH density in the convention of pynbody's ``rho`` (and of Gasoline / TIPSY ``smooth``).
+
+    h_i is half the distance to the N-th nearest particle, i itself being the first (pynbody:
+    ``smooth = 0.5 sqrt(max r^2 of the N nearest)``, N = ``config['sph']['smooth-particles']``), so the
+    support 2 h_i reaches exactly the N-th neighbour, and
+
+        rho_i = sum_j m_j W(r_ij, h_i)        (j = i included, every j with r_ij < 2 h_i)
+
+    with the M4 kernel of :mod:`~dtfehydro.estimators.kernels` (in 3D pynbody's ``CubicSplineKernel``,
+    1/(pi h^3) times the same polynomial).  Not symmetrised: this is not paper Eq. 2 (:func:`sph_density`),
+    whose h also differs (2h midway between the N-th and (N+1)-th distances).
+
+    Parameters and returns as :func:`sph_density`; ``n_neighbours`` = N counts i itself.
+    """
+    pos, m, box = check_particles(positions, masses, box)
+    npart, dim = pos.shape
+    n = neighbour_number(dim, n_neighbours)
+    if npart < n:
+        raise ValueError(f"need at least n_neighbours = {n} particles to set h, got {npart}")
+    dist, idx = knn(pos, box, n)
+    support = dist[:, n - 1]
+    _check_support(support, box)
+    h = 0.5 * support
+    return _pair_weights(dist, idx, h, m, dim)[0].sum(axis=1), h
+
+
+def _check_support(support, box):
+    """The one-line errors for a kernel support 2h beyond half the periodic box or of zero length."""
+    if box is not None and np.any(support > 0.5 * np.min(box)):
+        raise ValueError(
+            "kernel support 2h exceeds half the periodic box "
+            f"(max 2h = {support.max():.4g}, min(box)/2 = {0.5 * np.min(box):.4g}); "
+            "use more particles or fewer neighbours")
+    if np.any(support <= 0.0):
+        raise ValueError("zero smoothing length: more than n_neighbours coincident particles")
 
 
 def sph_field(positions, masses, rho, h, points, box=None, *, quantity=None):
