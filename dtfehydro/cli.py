@@ -254,9 +254,7 @@ def _cmd_structures(args):
     rows = []
     for path in args.snapshots:
         snap = read_snapshot(path)
-        _, temp, _ = phase_state(snap)
-        if snap.density is None:
-            raise ValueError(f"{path}: holds no densities")
+        _, temp, _ = phase_state(snap)      # raises if the snapshot holds no densities
         found = find_structures(snap.positions, snap.masses, snap.density, snap.box, threshold=args.threshold,
                                 temperature=temp, temperature_max=args.temperature_max,
                                 min_members=args.min_members, axis_ratio=args.axis_ratio)

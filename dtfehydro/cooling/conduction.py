@@ -24,6 +24,7 @@ import numpy as np
 
 from ..parameters import Key, non_negative, positive
 from ..units import K_B, M_H
+from .rates import lambda_cool
 
 #: Conductivity of neutral atomic hydrogen, kappa = KAPPA_NEUTRAL T^(1/2) erg s^-1 cm^-1 K^-1 (Parker 1953).
 KAPPA_NEUTRAL = 2.5e3
@@ -50,8 +51,6 @@ def field_length(n_H, T, model, kappa):
     ``kappa`` in erg s^-1 cm^-1 K^-1; the fastest-growing wavelength of the isobaric instability is a few
     lambda_F (Field 1965).
     """
-    from .rates import lambda_cool
-
     n = np.asarray(n_H, dtype=np.float64)
     return np.sqrt(np.asarray(kappa) * np.asarray(T) / (n * n * lambda_cool(n, T, model)))
 
@@ -98,26 +97,36 @@ class ThermalConduction:
         return max(1, int(np.ceil(dt / limit)))
 
     def apply(self, scheme, geo, m, u, dt):
-        """u after conducting for dt at fixed positions, in :meth:`substeps` equal explicit steps."""
-        rate, stiffness = self.exchange(scheme, geo, u)
-        n = self._substeps(m, stiffness, dt)
+        """u after conducting for dt at fixed positions, in :meth:`substeps` equal explicit steps (the stiffness
+        is summed once, from the energies at the start)."""
+        i, j, G = scheme.conductances(geo)
+        coef = _pair_coefficients(i, j, G, self.chi(u))
+        n = self._substeps(m, _pair_sum(i, j, coef, coef, len(u)), dt)
         h = dt / n
         for k in range(n):
             if k:
-                rate, _ = self.exchange(scheme, geo, u)
-            u = u + rate * (h / m)
+                coef = _pair_coefficients(i, j, G, self.chi(u))
+            flux = coef * (u[j] - u[i])
+            u = u + _pair_sum(i, j, flux, -flux, len(u)) * (h / m)
         return u
+
+
+def _pair_coefficients(i, j, G, chi):
+    """G_ij chi_ij, chi_ij the harmonic mean of chi_i and chi_j (0 where both vanish)."""
+    a, b = chi[i], chi[j]
+    return G * np.divide(2.0 * a * b, a + b, out=np.zeros_like(a), where=a + b > 0.0)
+
+
+def _pair_sum(i, j, on_i, on_j, n):
+    return np.bincount(i, weights=on_i, minlength=n) + np.bincount(j, weights=on_j, minlength=n)
 
 
 def pair_exchange(i, j, G, chi, u):
     """m_k du_k/dt = sum_pairs G_ij chi_ij (u_j - u_i) and the stiffness sum_pairs G_ij chi_ij per particle k, for
     pairs (i, j) with geometric conductances G and chi_ij the harmonic mean of chi_i and chi_j."""
-    a, b = chi[i], chi[j]
-    coef = G * np.divide(2.0 * a * b, a + b, out=np.zeros_like(a), where=a + b > 0.0)
+    coef = _pair_coefficients(i, j, G, chi)
     flux = coef * (u[j] - u[i])
-    n = len(u)
-    return (np.bincount(i, weights=flux, minlength=n) - np.bincount(j, weights=flux, minlength=n),
-            np.bincount(i, weights=coef, minlength=n) + np.bincount(j, weights=coef, minlength=n))
+    return _pair_sum(i, j, flux, -flux, len(u)), _pair_sum(i, j, coef, coef, len(u))
 
 
 def make_conduction(section, gamma, mu, units):
