@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import time
 from dataclasses import dataclass, field
 from typing import Any
@@ -22,7 +23,8 @@ import numpy as np
 from ..units import GAMMA_ATOMIC, KM_S_CM_S, KPC_CM, MASS_1E10_MSUN_G, UnitSystem
 
 __all__ = [
-    "Snapshot", "SnapshotReadError", "write_snapshot", "read_snapshot", "read_group", "EXTRA_SCALINGS",
+    "Snapshot", "SnapshotReadError", "write_snapshot", "read_snapshot", "snapshot_files", "read_group",
+    "EXTRA_SCALINGS",
 ]
 
 SMOOTHING_CONVENTION = "support radius H (W=0 for r>=H); Monaghan h = H/2"
@@ -297,17 +299,19 @@ def _box_of(snap: Snapshot) -> np.ndarray:
     return np.array([_nice_ceil(x) for x in reach], dtype=np.float64)
 
 
-def _write_header(f: h5py.File, snap: Snapshot, box_vec: np.ndarray):
+def _write_header(f: h5py.File, snap: Snapshot, box_vec: np.ndarray, file_set: tuple | None):
     n, d = snap.positions.shape
+    num_files, total = (1, n) if file_set is None else (int(file_set[0]), int(file_set[1]))
     npart = np.zeros(NTYPES, dtype=np.uint32)
     npart[0] = n
-    high = np.zeros(NTYPES, dtype=np.uint32)
+    low, high = np.zeros(NTYPES, dtype=np.uint32), np.zeros(NTYPES, dtype=np.uint32)
+    low[0], high[0] = total & 0xFFFFFFFF, total >> 32
     ha = f.create_group("Header").attrs
     ha["NumPart_ThisFile"] = npart
-    ha["NumPart_Total"] = npart
+    ha["NumPart_Total"] = low
     ha["NumPart_Total_HighWord"] = high
     ha["MassTable"] = np.zeros(NTYPES, dtype=np.float64)
-    ha["NumFilesPerSnapshot"] = np.int32(1)
+    ha["NumFilesPerSnapshot"] = np.int32(num_files)
     ha["Time"] = np.float64(snap.time)
     ha["Redshift"] = np.float64(0.0)
     ha["BoxSize"] = np.float64(float(box_vec.max()))
@@ -384,12 +388,12 @@ def _write_particles(f: h5py.File, snap: Snapshot):
         _write_dataset(g, name, arr, scaling, un, desc)
 
 
-def _write_file(f: h5py.File, snap: Snapshot, extra_groups: dict | None):
+def _write_file(f: h5py.File, snap: Snapshot, extra_groups: dict | None, file_set: tuple | None):
     n = len(snap)
     if n >= 2**32:
         raise ValueError(f"{n} particles do not fit in one GADGET file (NumPart_ThisFile is uint32)")
     box_vec = _box_of(snap)
-    _write_header(f, snap, box_vec)
+    _write_header(f, snap, box_vec, file_set)
     _write_units_and_parameters(f, snap, float(box_vec.max()))
     _write_particles(f, snap)
     for gname, items in (extra_groups or {}).items():
@@ -415,7 +419,8 @@ def _fsync_path(path: str, directory: bool = False) -> None:
         os.close(fd)
 
 
-def write_snapshot(path, snap: Snapshot | None = None, extra_groups: dict | None = None, **fields) -> None:
+def write_snapshot(path, snap: Snapshot | None = None, extra_groups: dict | None = None, *,
+                   file_set: tuple | None = None, **fields) -> None:
     """Atomically write a snapshot in the GADGET-4 layout of docs/snapshots.md §1.
 
     Parameters
@@ -427,6 +432,9 @@ def write_snapshot(path, snap: Snapshot | None = None, extra_groups: dict | None
     extra_groups : dict, optional
         Top-level group name -> ``{name: value}``: scalars and short strings become attributes, arrays and
         long strings datasets, nested dicts subgroups (the checkpoints' /Checkpoint group).
+    file_set : (int, int), optional
+        For one file of a multi-file snapshot (``<stem>.K.hdf5``, one per rank): (NumFilesPerSnapshot,
+        NumPart_Total over all files).
     **fields
         Keyword arguments of :meth:`Snapshot.from_arrays`.
 
@@ -444,7 +452,7 @@ def write_snapshot(path, snap: Snapshot | None = None, extra_groups: dict | None
     tmp = path + ".tmp"
     try:
         with h5py.File(tmp, "w") as f:
-            _write_file(f, snap, extra_groups)
+            _write_file(f, snap, extra_groups, file_set)
             f.flush()
         _fsync_path(tmp)
         if os.environ.get("DTFEHYDRO_TEST_WRITE_DELAY"):  # test hook: widen the window before the rename
@@ -554,20 +562,7 @@ def _read(f: h5py.File, path) -> Snapshot:
     )
 
 
-def read_snapshot(path) -> Snapshot:
-    """Read a snapshot written by :func:`write_snapshot` (or a compatible GADGET HDF5 file).
-
-    Parameters
-    ----------
-    path : str or os.PathLike
-        The file.
-
-    Returns
-    -------
-    Snapshot
-        The particles, with the file's units, box, time, gamma and Header attributes; SnapshotReadError (a
-        ValueError) with a one-line message naming the file if it cannot be read.
-    """
+def _read_one(path) -> Snapshot:
     with _open(path) as f:
         try:
             return _read(f, path)
@@ -577,6 +572,78 @@ def read_snapshot(path) -> Snapshot:
             raise _fail(path, e) from None
         except (OSError, KeyError, IndexError, TypeError) as e:
             raise _fail(path, f"{type(e).__name__}: {e}") from None
+
+
+def _header_counts(path) -> tuple[int, int, int]:
+    """(NumFilesPerSnapshot, NumPart_ThisFile, NumPart_Total) of gas in a file."""
+    with _open(path) as f:
+        if "Header" not in f:
+            raise _fail(path, "missing /Header")
+        ha = f["Header"].attrs
+        total = int(np.asarray(ha.get("NumPart_Total", [0]))[0])
+        total += int(np.asarray(ha.get("NumPart_Total_HighWord", [0]))[0]) << 32
+        return int(ha.get("NumFilesPerSnapshot", 1)), int(np.asarray(ha.get("NumPart_ThisFile", [0]))[0]), total
+
+
+def snapshot_files(path) -> list[str]:
+    """The files of the snapshot at ``path``: [path] for one file; for a multi-file snapshot
+    (``<stem>.K.hdf5``, K = 0..NumFilesPerSnapshot-1) any of its files or its stem gives all of them."""
+    path = os.fspath(path)
+    match = re.fullmatch(r"(.*)\.(\d+)\.hdf5", path)
+    if not os.path.isfile(path) and os.path.isfile(path + ".0.hdf5"):
+        stem = path
+    elif match and os.path.isfile(path) and _header_counts(path)[0] > 1:
+        stem = match.group(1)
+    else:
+        return [path]
+    return [f"{stem}.{k}.hdf5" for k in range(_header_counts(stem + ".0.hdf5")[0])]
+
+
+def _joined(paths: list[str], parts: list[Snapshot]) -> Snapshot:
+    """One Snapshot of the particles of all files of a multi-file snapshot, file after file."""
+    total = _header_counts(paths[0])[2]
+    for path, part in zip(paths, parts):
+        nfiles, this, _ = _header_counts(path)
+        if nfiles != len(paths) or this != len(part):
+            raise _fail(path, f"NumFilesPerSnapshot {nfiles} / NumPart_ThisFile {this} do not fit the set of "
+                        f"{len(paths)} files ({len(part)} particles here)")
+        if part.time != parts[0].time or part.dim != parts[0].dim:
+            raise _fail(path, "its Time or Dimension differs from file 0 of the set")
+    if sum(len(p) for p in parts) != total:
+        raise _fail(paths[0], f"NumPart_Total is {total} but the {len(paths)} files hold "
+                    f"{sum(len(p) for p in parts)} particles")
+
+    def cat(name):
+        arrays = [getattr(p, name) for p in parts]
+        return None if any(a is None for a in arrays) else np.concatenate(arrays)
+
+    first = parts[0]
+    extra = {k: np.concatenate([p.extra[k] for p in parts]) for k in first.extra if all(k in p.extra for p in parts)}
+    return Snapshot(positions=cat("positions"), velocities=cat("velocities"), masses=cat("masses"),
+                    internal_energy=cat("internal_energy"), ids=cat("ids"), box=first.box, time=first.time,
+                    density=cat("density"), smoothing_length=cat("smoothing_length"), extra=extra,
+                    gamma=first.gamma, units=first.units, attrs=first.attrs)
+
+
+def read_snapshot(path) -> Snapshot:
+    """Read a snapshot written by :func:`write_snapshot` (or a compatible GADGET HDF5 file).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file; for a multi-file snapshot any of its files ``<stem>.K.hdf5`` or its stem, which reads
+        all files, their particles concatenated file after file (:func:`snapshot_files`).
+
+    Returns
+    -------
+    Snapshot
+        The particles, with the file's units, box, time, gamma and Header attributes; SnapshotReadError (a
+        ValueError) with a one-line message naming the file if it cannot be read.
+    """
+    paths = snapshot_files(path)
+    if len(paths) == 1:
+        return _read_one(paths[0])
+    return _joined(paths, [_read_one(p) for p in paths])
 
 
 def _read_items(grp: h5py.Group) -> dict:

@@ -51,9 +51,14 @@ def ghost_points(x, box, margin, noise=None):
     return pts, orig, img, pts + noise[orig]
 
 
+def perturbation_stream():
+    """The generator whose uniform(-1, 1) draws, D per particle in particle order, make the perturbation."""
+    return np.random.default_rng(_SEED)
+
+
 def perturbation_at_spacing(n, d, spacing):
     """Deterministic displacements (n, D), uniform in +-PERTURBATION * spacing per component."""
-    return np.random.default_rng(_SEED).uniform(-1.0, 1.0, size=(n, d)) * (PERTURBATION * spacing)
+    return perturbation_stream().uniform(-1.0, 1.0, size=(n, d)) * (PERTURBATION * spacing)
 
 
 def perturbation(n, box):

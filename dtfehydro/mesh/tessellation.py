@@ -247,6 +247,13 @@ def _canonical_order(orig_v, img_v, d):
     return (*_gather(np.ascontiguousarray(orig_v), np.ascontiguousarray(img_v), rows, within), rows)
 
 
+def canonical_order(vertex_particles, vertex_images):
+    """The canonical order of simplices given by their vertex particles (M, D+1) and images (M, D+1, D) in
+    {-1, 0, 1}: (simplices, images, rows), rows the order of the input simplices (used by the distributed
+    tessellation, mesh-independent like the serial one)."""
+    return _canonical_order(vertex_particles, vertex_images, vertex_images.shape[2])
+
+
 def check_backend(backend):
     """Raise ValueError unless ``backend`` is one of :data:`BACKENDS`."""
     if backend not in BACKENDS:

@@ -11,6 +11,7 @@ LAYERS = [
     {"parameters"},
     {"mesh", "io"},
     {"estimators"},
+    {"parallel"},
     {"schemes", "cooling", "integrator"},
     {"ics"},
     {"config"},

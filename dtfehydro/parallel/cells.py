@@ -1,0 +1,157 @@
+"""Held regions: the cells of a uniform grid (a level of the key tree) whose particles a rank holds.
+
+The box is cut into G = 2^l cells per axis, l the :func:`halo_level` of the particle number (about one
+mean spacing per cell). A :class:`Region` is a set of cells; a rank that imported a cell holds every
+particle in it, so any ball inside the region's cells has all its particles on the rank. With
+``images=True`` (Delaunay halos) the cells carry a periodic image: coordinates in [-G, 2G) per axis, the
+cell c holding the particles of cell c mod G shifted by floor(c / G) boxes. With ``images=False`` (SPH
+halos, minimum-image distances) cells are wrapped into [0, G).
+"""
+import math
+
+import numpy as np
+from numba import njit
+
+_MAX_LEVEL = {1: 60, 2: 29, 3: 19}  # codes of [-G, 2G)^D must fit in an int64
+
+
+def halo_level(n, dim):
+    """Level of the halo grid for n particles: 2^l cells per axis, at most one mean spacing wide."""
+    return int(np.clip(math.ceil(math.log2(max(n, 2) ** (1.0 / dim))), 1, _MAX_LEVEL[dim]))
+
+
+@njit(cache=True)
+def _code(c, g):
+    """Code of one cell with coordinates c in [-G, 2G)^D: sum_k (c_k + G) (3G)^k; -1 outside."""
+    code = 0
+    for k in range(c.shape[0] - 1, -1, -1):
+        if c[k] < -g or c[k] >= 2 * g:
+            return -1
+        code = code * 3 * g + c[k] + g
+    return code
+
+
+@njit(cache=True)
+def _box_codes(lo, hi, g, wrap, count_only, out):
+    """Codes of the cells in the boxes [lo, hi] (inclusive, (M, D)), box after box; their number."""
+    m, d = lo.shape
+    c = np.empty(d, dtype=np.int64)
+    n = 0
+    for s in range(m):
+        total = 1
+        for k in range(d):
+            total *= max(hi[s, k] - lo[s, k] + 1, 0)
+        for t in range(total):
+            r = t
+            for k in range(d):
+                span = hi[s, k] - lo[s, k] + 1
+                c[k] = lo[s, k] + r % span
+                if wrap:
+                    c[k] %= g
+                r //= span
+            if not count_only:
+                out[n] = _code(c, g)
+            n += 1
+    return n
+
+
+@njit(cache=True)
+def _covered(lo, hi, g, wrap, codes):
+    """Is every cell of each box [lo, hi] (M, D) among the sorted codes?"""
+    m, d = lo.shape
+    ok = np.ones(m, dtype=np.bool_)
+    c = np.empty(d, dtype=np.int64)
+    for s in range(m):
+        total = 1
+        for k in range(d):
+            total *= max(hi[s, k] - lo[s, k] + 1, 0)
+        for t in range(total):
+            r = t
+            for k in range(d):
+                span = hi[s, k] - lo[s, k] + 1
+                c[k] = lo[s, k] + r % span
+                if wrap:
+                    c[k] %= g
+                r //= span
+            code = _code(c, g)
+            j = np.searchsorted(codes, code)
+            if code < 0 or j == codes.shape[0] or codes[j] != code:
+                ok[s] = False
+                break
+    return ok
+
+
+class Region:
+    """A set of cells of the halo grid (see the module docstring)."""
+
+    def __init__(self, box, level, images):
+        self.box = np.asarray(box, dtype=np.float64)
+        self.dim = len(self.box)
+        self.level = level
+        self.g = 1 << level
+        self.images = images
+        self.width = self.box / self.g
+        self.codes = np.zeros(0, dtype=np.int64)
+
+    def coords(self, codes):
+        """Cell coordinates (K, D) of codes."""
+        out = np.empty((len(codes), self.dim), dtype=np.int64)
+        rest = np.asarray(codes, dtype=np.int64)
+        for k in range(self.dim):
+            out[:, k] = rest % (3 * self.g) - self.g
+            rest = rest // (3 * self.g)
+        return out
+
+    def box_codes(self, lo, hi):
+        """Sorted unique codes of the cells in the boxes [lo, hi] (M, D) (wrapped unless ``images``)."""
+        lo = np.ascontiguousarray(lo, dtype=np.int64)
+        hi = np.ascontiguousarray(hi, dtype=np.int64)
+        if not self.images:  # a wrapped box never needs more than the G cells of an axis
+            hi = np.minimum(hi, lo + self.g - 1)
+        n = _box_codes(lo, hi, self.g, not self.images, True, np.zeros(0, dtype=np.int64))
+        out = np.empty(n, dtype=np.int64)
+        _box_codes(lo, hi, self.g, not self.images, False, out)
+        return np.unique(out[out >= 0])
+
+    def ball_boxes(self, centres, radii):
+        """Cell boxes [lo, hi] (M, D) covering balls (centres (M, D), radii (M,)), clipped to [-G-1, 2G]."""
+        c = np.asarray(centres, dtype=np.float64)
+        r = np.asarray(radii, dtype=np.float64)[:, None]
+        lo = np.floor(np.clip((c - r) / self.width, -self.g - 1, 2 * self.g)).astype(np.int64)
+        hi = np.floor(np.clip((c + r) / self.width, -self.g - 1, 2 * self.g)).astype(np.int64)
+        return lo, hi
+
+    def covers(self, centres, radii):
+        """Does the region hold every cell that each ball (centre, radius) meets?"""
+        lo, hi = self.ball_boxes(centres, radii)
+        if not self.images:
+            hi = np.minimum(hi, lo + self.g - 1)
+        return _covered(lo, hi, self.g, not self.images, self.codes)
+
+    def add(self, codes):
+        """Add cells; returns the codes that were new."""
+        new = np.setdiff1d(codes, self.codes, assume_unique=True)
+        self.codes = np.union1d(self.codes, new)
+        return new
+
+    def encode(self, coords):
+        """Codes (K,) of cell coordinates (K, D) (wrapped first unless ``images``); -1 outside [-G, 2G)."""
+        c = np.asarray(coords, dtype=np.int64)
+        if not self.images:
+            c = c % self.g
+        code = np.zeros(len(c), dtype=np.int64)
+        for k in range(self.dim - 1, -1, -1):
+            code = code * (3 * self.g) + c[:, k] + self.g
+        return np.where(np.all((c >= -self.g) & (c < 2 * self.g), axis=1), code, -1)
+
+    def dilated(self, coords, reach):
+        """Sorted unique codes of the cells within ``reach`` (a length) of cells ``coords`` (K, D) along every
+        axis, one axis at a time."""
+        codes = np.unique(self.encode(coords))
+        for k in range(self.dim):
+            layers = math.ceil(reach / self.width[k])
+            steps = np.arange(-layers, layers + 1)
+            c = np.repeat(self.coords(codes[codes >= 0]), len(steps), axis=0)
+            c[:, k] += np.tile(steps, len(c) // len(steps))
+            codes = np.unique(self.encode(c))
+        return codes[codes >= 0]

@@ -1,0 +1,55 @@
+"""Global float sums in a fixed order, the same bits on any number of ranks.
+
+A sum over particles (energies, momenta, masses) is taken in increasing particle id: the ids are cut into
+blocks of :data:`BLOCK` consecutive ids; the values of block b go to rank b mod R, which sorts them by id
+and adds them one after the other; the block partial sums go to rank 0, which adds them in block order
+and broadcasts the total. Where a particle lives never changes the order, so the result is independent of
+R and of the decomposition. Minima and maxima (the time step) are exact anyway (``comm.min``/``comm.max``).
+"""
+import numpy as np
+from numba import njit
+
+BLOCK = 1024  # particle ids per block
+
+
+@njit(cache=True)
+def _segment_sums(block, values):
+    """Sequential sums of the rows of values (n, k) over runs of equal, sorted ``block``: (blocks, sums)."""
+    n, k = values.shape
+    if n == 0:
+        return np.zeros(0, dtype=np.int64), np.zeros((0, k))
+    starts = [0]
+    for i in range(1, n):
+        if block[i] != block[i - 1]:
+            starts.append(i)
+    out = np.zeros((len(starts), k))
+    keys = np.empty(len(starts), dtype=np.int64)
+    for s in range(len(starts)):
+        lo = starts[s]
+        hi = starts[s + 1] if s + 1 < len(starts) else n
+        keys[s] = block[lo]
+        for c in range(k):
+            acc = 0.0
+            for i in range(lo, hi):
+                acc += values[i, c]
+            out[s, c] = acc
+    return keys, out
+
+
+def ordered_sum(values, ids, comm):
+    """Sum over all ranks' particles of ``values`` ((N,) or (N, k)) in increasing ``ids`` (collective)."""
+    v = np.asarray(values, dtype=np.float64)
+    flat = v.reshape(len(v), -1)
+    ids = np.asarray(ids, dtype=np.int64)
+    got, _ = comm.exchange({"ids": ids, "v": flat}, (ids // BLOCK) % comm.size)
+    order = np.argsort(got["ids"], kind="stable")
+    blocks, partial = _segment_sums(got["ids"][order] // BLOCK, np.ascontiguousarray(got["v"][order]))
+    all_blocks = comm.gather_rows(blocks)
+    all_partial = comm.gather_rows(partial)
+    total = None
+    if comm.rank == 0:
+        order = np.argsort(all_blocks, kind="stable")
+        total = _segment_sums(np.zeros(len(order), dtype=np.int64), all_partial[order])[1]
+        total = total[0] if len(total) else np.zeros(flat.shape[1])
+    total = comm.bcast(total)
+    return float(total[0]) if v.ndim == 1 else total.reshape(v.shape[1:])

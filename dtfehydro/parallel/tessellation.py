@@ -1,0 +1,225 @@
+"""Distributed periodic Delaunay tessellation with certified halos (docs/parallel.md §3).
+
+Each rank triangulates the particles of a held region of cells (:mod:`~dtfehydro.parallel.cells`), its
+own and imported ones with their periodic images, on the connectivity coordinates of the serial code
+(positions + the same perturbation per particle). A simplex is *certified* when its circumsphere lies
+inside the region (then its emptiness was tested against every particle image that could be inside it)
+and none of its faces is a hull face of the local triangulation. The simplices needed are those incident
+to the *centres*: ring 1 the real copies of the rank's particles, ring r+1 every vertex of a simplex
+incident to ring r. Until all of them are certified on every rank, the region grows by the cells that the
+uncertified spheres reach and the triangulation is redone. A certified simplex is a simplex of the serial
+tessellation and a centre's certified star is its whole star, so the union over ranks is exact.
+
+Every simplex is then moved to the serial code's translate (circumcentre in the box) and sorted in the
+serial canonical order, so volumes and star sums repeat the serial floating-point operations.
+"""
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..mesh.bowyer_watson import morton_order, triangulate
+from ..mesh.ghosts import PERTURBATION
+from ..mesh.simplices import circumspheres, simplex_points, star_sum, vertex_stars
+from ..mesh.tessellation import canonical_order
+from ..validation import check_duplicates, check_positions
+from .cells import Region, halo_level
+from .decomposition import check_rank_count
+from .halo import Halo
+from .keys import cell_coords
+from .noise import perturbation_rows
+
+#: First halo reach per certified ring, in mean spacings beyond the cells of the rank's particles (measured
+#: on 32k Poisson points on 2 ranks: one round from 2.0 in 3D and 4.0 in 2D, whose spheres are larger).
+REACH = {2: 4.0, 3: 2.5}
+_GROW = 1.25        # an uncertified sphere asks for the cells within 1.25 times its radius (+ one cell)
+_MAX_ROUNDS = 30
+
+
+@dataclass
+class DistributedTessellation:
+    """The certified simplices a rank holds, as indices into its held particles.
+
+    ``ids``, ``positions``, ``owner``: the held particles (sorted by id) and the rank owning each;
+    ``simplices`` (M, D+1) / ``images`` (M, D+1, D): the certified simplices in the serial canonical order
+    (the serial translate: x = positions[s] + images * box); ``ring`` (M,): 1 for the simplices incident to
+    one of this rank's particles, r for those certified for the r-th ring of centres; ``complete`` (H,):
+    held particles whose whole star is among the simplices. ``n`` is the global particle number, ``rounds``
+    the halo rounds taken and ``points`` the points of the last local triangulation.
+    """
+
+    dim: int
+    n: int
+    box: np.ndarray
+    rank: int
+    ids: np.ndarray
+    positions: np.ndarray
+    owner: np.ndarray
+    simplices: np.ndarray
+    images: np.ndarray
+    ring: np.ndarray
+    complete: np.ndarray
+    rounds: int
+    points: int
+    _stars: tuple | None = None
+
+    @property
+    def local(self):
+        """Held particles owned by this rank."""
+        return self.owner == self.rank
+
+    @property
+    def owned(self):
+        """Simplices whose lowest-id vertex (the first) is owned here: over all ranks, each simplex once."""
+        return self.owner[self.simplices[:, 0]] == self.rank
+
+    def index_of(self, ids):
+        """Held indices of particles ``ids``."""
+        return np.searchsorted(self.ids, ids)
+
+    def vertex_coordinates(self, positions=None):
+        """Unwrapped vertex coordinates (M, D+1, D) (of the held ``positions``, default their positions)."""
+        x = self.positions if positions is None else positions
+        return simplex_points(x, self.simplices, self.images, self.box)
+
+    def star_sum(self, w):
+        """Per held particle, the sum of w (M,) over its simplices in canonical order (the serial order);
+        exact for ``complete`` particles."""
+        if self._stars is None:
+            self._stars = vertex_stars(self.simplices, len(self.ids))
+        ptr, idx = self._stars
+        return star_sum(ptr, idx, self.dim + 1, np.ascontiguousarray(w, dtype=np.float64))
+
+    def global_simplices(self, mask=None):
+        """(particle ids (K, D+1), images) of the simplices selected by ``mask`` (default all)."""
+        sel = slice(None) if mask is None else mask
+        return self.ids[self.simplices[sel]], self.images[sel]
+
+
+def _local_triangulation(halo, region, n, box):
+    """Points of the region (held index, image), their connectivity coordinates, and their Delaunay
+    simplices and neighbours (Bowyer-Watson, -1 across hull faces)."""
+    held, img = halo.points(region.coords(region.codes))
+    noise = perturbation_rows(halo.held["ids"], n, box)
+    pts = halo.held["positions"][held] + img * box
+    order = morton_order(pts)
+    held, img, pts = held[order], img[order], pts[order]
+    moved = pts + noise[held]
+    simp, nbrs = triangulate(moved, order=np.arange(len(moved)))
+    return held, img, moved, simp, nbrs, noise
+
+
+def _rings(centre, simp, rings):
+    """Ring (M,) of every simplex (0: not needed) and the centres of the last ring (P,) bool."""
+    ring = np.zeros(len(simp), dtype=np.int8)
+    for r in range(1, rings + 1):
+        hit = (ring == 0) & np.any(centre[simp], axis=1)
+        ring[hit] = r
+        if r < rings:
+            centre = centre.copy()
+            centre[simp[ring > 0].ravel()] = True
+    return ring, centre
+
+
+def _uncertified(region, moved, simp, nbrs, slack):
+    """Among simplices, those not certified: (mask, circumcentres, radii)."""
+    cen, rad = circumspheres(simplex_points(moved, simp))
+    rad = np.minimum(rad, 3.0 * float(region.box.max()))
+    covered = region.covers(cen, rad * (1.0 + 1e-9) + slack)
+    return ~(covered & np.all(nbrs >= 0, axis=1)), cen, rad
+
+
+def _serial_translate(vid, vimg, vh, halo, noise, box):
+    """Vertex images of the translate the serial code keeps (circumcentre in the box), found from one
+    translation-invariant representative so that every rank chooses alike."""
+    key = vid * 5 ** vimg.shape[2] + np.sum((vimg + 2) * 5 ** np.arange(vimg.shape[2] - 1, -1, -1), axis=2)
+    within = np.argsort(key, axis=1, kind="stable")
+    vid = np.take_along_axis(vid, within, axis=1)
+    vh = np.take_along_axis(vh, within, axis=1)
+    vimg = np.take_along_axis(vimg, within[..., None], axis=1)
+    vimg = vimg - vimg[:, :1]  # the lowest (id, image) vertex at image 0
+    moved = halo.held["positions"][vh] + vimg * box + noise[vh]
+    cen, _ = circumspheres(np.ascontiguousarray(moved))
+    return vid, vimg - np.floor(cen / box).astype(np.int64)[:, None, :]
+
+
+def _canonical_set(simp, ring, held, img, halo, noise, box, comm):
+    """The needed simplices in the serial translate and canonical order, each once, as held indices;
+    with their ring (1 where a vertex is owned by this rank)."""
+    vh = held[simp]
+    vid, vimg = _serial_translate(halo.held["ids"][vh], img[simp].astype(np.int64), vh, halo, noise, box)
+    wide = np.any(np.abs(vimg) > 1)
+    comm.raise_together("a Delaunay simplex spans more than the periodic box: too few particles for this box"
+                        if wide else None)
+    s, images, rows = canonical_order(vid, vimg.astype(np.int8))
+    first = np.ones(len(s), dtype=bool)
+    first[1:] = np.any(s[1:] != s[:-1], axis=1) | np.any(images[1:] != images[:-1], axis=(1, 2))
+    starts = np.flatnonzero(first)
+    ring = np.minimum.reduceat(ring[rows], starts) if len(starts) else ring[:0]
+    s = halo.index_of(s[starts])
+    ring = np.where(np.any(halo.held["owner"][s] == comm.rank, axis=1), 1, np.maximum(ring, 2)).astype(np.int8)
+    return s, images[starts], ring
+
+
+def distributed_delaunay(particles, box, dec, comm, *, rings=1, reach=None):
+    """The certified simplices around this rank's particles (collective).
+
+    Parameters
+    ----------
+    particles : dict
+        This rank's ``ids`` (over all ranks 0..N-1, the particles' indices in the serial arrays) and
+        ``positions`` (inside the periodic box), after :func:`~dtfehydro.parallel.migration.distribute`.
+    box : array_like (D,)
+        The periodic box, D = 2 or 3.
+    dec : Decomposition
+        The key ranges of the ranks.
+    comm : communicator
+    rings : int
+        Rings of centres whose whole stars are certified: 1 for densities (the stars of the rank's
+        particles), 2 for forces (also the stars of their Delaunay neighbours).
+    reach : float, optional
+        First halo reach per ring in mean spacings (default :data:`REACH`); grown as needed.
+
+    Returns
+    -------
+    DistributedTessellation
+    """
+    x, ids = particles["positions"], np.asarray(particles["ids"], dtype=np.int64)
+    error = None
+    try:
+        x, b = check_positions(x, box)
+        check_duplicates(x)  # coincident particles share a key, hence a rank
+        if b.shape[0] not in (2, 3):
+            raise ValueError(f"the distributed tessellation needs D = 2 or 3, got D = {b.shape[0]}")
+    except ValueError as exc:
+        error = exc
+    comm.raise_together(error)
+    n = check_rank_count(len(ids), comm)
+    if int(comm.max(np.int64(ids.max()))) >= n or int(comm.min(np.int64(ids.min()))) < 0:
+        raise ValueError(f"particle ids must be the indices 0..{n - 1} of the particles (the connectivity "
+                         f"perturbation is drawn by id)")
+    d = b.shape[0]
+    spacing = (float(np.prod(b)) / n) ** (1.0 / d)
+    region = Region(b, halo_level(n, d), images=True)
+    halo = Halo({"ids": ids, "positions": x}, b, dec, region.level, comm)
+    first = rings * (REACH[d] if reach is None else reach) * spacing
+    want = region.dilated(np.unique(cell_coords(x, b, region.level), axis=0), first)
+    slack = 4.0 * PERTURBATION * spacing  # connectivity coordinates are off the positions by < 2e-8 spacings
+    for rounds in range(1, _MAX_ROUNDS + 1):
+        new = region.add(want)
+        halo.import_cells(np.unique(region.coords(new) % region.g, axis=0))
+        held, img, moved, simp, nbrs, noise = _local_triangulation(halo, region, n, b)
+        centre = (halo.held["owner"][held] == comm.rank) & np.all(img == 0, axis=1)
+        ring, last = _rings(centre, simp, rings)
+        need = ring > 0
+        bad, cen, rad = _uncertified(region, moved, simp[need], nbrs[need], slack)
+        if int(comm.sum_int(np.int64(bad.sum()))) == 0:
+            break
+        want = region.box_codes(*region.ball_boxes(cen[bad], _GROW * rad[bad] + region.width.max()))
+    else:
+        raise ValueError(f"the halo could not be certified in {_MAX_ROUNDS} rounds (too few particles for "
+                         f"{comm.size} ranks, or an extremely clustered set)")
+    s, images, sring = _canonical_set(simp[need], ring[need], held, img, halo, noise, b, comm)
+    complete = np.zeros(len(halo.held["ids"]), dtype=bool)
+    complete[held[last]] = True
+    return DistributedTessellation(d, n, b, comm.rank, halo.held["ids"], halo.held["positions"],
+                                   halo.held["owner"], s, images, sring, complete, rounds, len(moved))

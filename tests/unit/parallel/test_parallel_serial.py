@@ -1,0 +1,94 @@
+"""The distributed machinery in one process (docs/parallel.md): keys, cuts, perturbation rows, ordered sums,
+and the one-rank path against the serial tessellation and densities. The 2-rank runs are in
+test_parallel_mpi.py."""
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from dtfehydro.estimators.dtfe import dtfe_density
+from dtfehydro.estimators.sph import sph_density
+from dtfehydro.mesh.ghosts import perturbation
+from dtfehydro.mesh.tessellation import delaunay
+from dtfehydro.parallel.comm import SerialComm, world
+from dtfehydro.parallel.decomposition import check_rank_count, decompose, imbalance
+from dtfehydro.parallel.dtfe import distributed_dtfe_density
+from dtfehydro.parallel.keys import cell_coords, interleave, key_range, morton_keys
+from dtfehydro.parallel.migration import distribute
+from dtfehydro.parallel.noise import perturbation_rows
+from dtfehydro.parallel.reductions import ordered_sum
+from dtfehydro.parallel.sph import distributed_sph_density
+
+
+class AllParticlesHere(SerialComm):
+    """R pretended ranks whose particles are all in this process: the global sums are the local ones, so
+    the cuts are those R real ranks would find."""
+
+    def __init__(self, size):
+        self.size = size
+
+
+@pytest.mark.parametrize("dim", [1, 2, 3])
+def test_cells_are_key_ranges(dim):
+    x = np.random.default_rng(dim).random((500, dim)) * 2.0
+    keys = morton_keys(x, np.full(dim, 2.0))
+    for level in (1, 3, 5):
+        first, end = key_range(interleave(cell_coords(x, np.full(dim, 2.0), level), level), level, dim)
+        assert np.all((first <= keys) & (keys < end)) and np.all(end > 0)
+
+
+@pytest.mark.parametrize("ranks", [2, 3, 8])
+def test_cuts_balance_the_cost(ranks):
+    x = np.random.default_rng(ranks).random((6000, 3))
+    keys = morton_keys(x, np.ones(3))
+    weights = 1.0 + 9.0 * x[:, 0] ** 2  # a cost that varies tenfold
+    dec = decompose(keys, weights, 3, AllParticlesHere(ranks))
+    assert dec.size == ranks and np.all(np.diff(dec.cuts) > 0)
+    assert imbalance(keys, weights, dec, AllParticlesHere(ranks)) < 1.01
+    assert imbalance(keys, np.ones(6000), dec, AllParticlesHere(ranks)) > 1.2  # the cut follows the cost
+
+
+def test_too_many_ranks_is_a_one_line_error():
+    with pytest.raises(ValueError, match="^4 ranks for 3 particles: use at most 3 ranks$"):
+        check_rank_count(3, AllParticlesHere(4))
+
+
+def test_perturbation_rows_are_the_serial_rows():
+    box = np.array([1.0, 2.0, 0.5])
+    ids = np.random.default_rng(2).choice(10007, 2500, replace=False)
+    assert np.array_equal(perturbation_rows(ids, 10007, box), perturbation(10007, box)[ids])
+
+
+def test_ordered_sum_ignores_where_the_particles_are():
+    rng = np.random.default_rng(4)
+    v, ids = rng.standard_normal((5000, 2)), rng.permutation(5000)
+    total = ordered_sum(v, ids, SerialComm())
+    assert np.array_equal(total, ordered_sum(v[::-1], ids[::-1], SerialComm()))
+    assert np.allclose(total, v.sum(axis=0), rtol=1e-12)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_one_rank_is_the_serial_code(dim):
+    rng = np.random.default_rng(dim)
+    box = np.array([1.0, 1.5, 0.7][:dim])
+    x, m = rng.random((1500, dim)) * box, rng.uniform(0.5, 1.5, 1500)
+    comm = SerialComm()
+    parts, dec = distribute({"ids": np.arange(1500), "positions": x, "masses": m}, box, comm)
+    rho, tess = distributed_dtfe_density(parts, box, dec, comm)
+    ser = delaunay(x, box)
+    simp, img = tess.global_simplices(tess.owned)
+    assert np.array_equal(simp, ser.simplices) and np.array_equal(img, ser.images)
+    assert np.array_equal(rho, dtfe_density(x, m, box, tess=ser)[parts["ids"]])
+    rho_sph, h, _ = distributed_sph_density(parts, box, dec, comm)
+    rho_s, h_s = sph_density(x, m, box)
+    assert np.array_equal(h, h_s[parts["ids"]]) and np.array_equal(rho_sph, rho_s[parts["ids"]])
+
+
+def test_a_serial_run_never_imports_mpi4py():
+    code = ("import sys, dtfehydro.parallel.check as c; from dtfehydro.parallel.comm import world; "
+            "assert type(world()).__name__ == 'SerialComm'; assert 'mpi4py' not in sys.modules")
+    env = {k: v for k, v in __import__("os").environ.items() if k not in ("PMI_RANK", "OMPI_COMM_WORLD_RANK",
+                                                                          "PMIX_RANK", "DTFEHYDRO_MPI")}
+    subprocess.run([sys.executable, "-c", code], check=True, env=env, timeout=120)
+    assert type(world(use_mpi=False)).__name__ == "SerialComm"
