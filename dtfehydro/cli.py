@@ -4,6 +4,7 @@ import json
 import logging
 import os
 import sys
+import time
 
 from .version import __version__
 
@@ -333,6 +334,20 @@ def _cmd_bench(args):
     return 0
 
 
+def _cmd_compile(args):
+    from .precompile import cache_is_current, compile_kernels
+
+    if args.jobs is not None and args.jobs < 1:
+        raise ValueError(f"--jobs must be >= 1, got {args.jobs}")
+    if cache_is_current() and not args.force:
+        print("numba kernels already compiled for these sources (--force compiles again)")
+        return 0
+    t0 = time.perf_counter()
+    compile_kernels(args.jobs, progress=lambda name, s: print(f"{name:24s} {s:6.1f} s", flush=True))
+    print(f"compiled in {time.perf_counter() - t0:.1f} s")
+    return 0
+
+
 def build_parser():
     """The argument parser of every command."""
     p = argparse.ArgumentParser(prog="dtfehydro", description=(
@@ -347,6 +362,13 @@ def build_parser():
     _add_ics_command(sub)
     _add_ism_commands(sub)
     _add_bench_commands(sub)
+    cp = sub.add_parser("compile", help="compile every numba kernel now, on all cores",
+                        description="Compile every numba kernel into numba's on-disk cache, several processes at "
+                                    "once (about a minute on 2 cores after a fresh install); later runs then "
+                                    "start without compiling.")
+    cp.add_argument("--jobs", type=int, help="worker processes (default: the number of CPUs)")
+    cp.add_argument("--force", action="store_true", help="compile even if the cache is current")
+    cp.set_defaults(func=_cmd_compile)
     return p
 
 

@@ -1,8 +1,18 @@
-"""Shared test helpers."""
+"""Shared test helpers, and the session set-up: numba kernels compiled first on every core, then the tests spread
+over the cores (pytest-xdist, ``-n auto`` in pyproject.toml) with one numba thread per worker."""
+import numba
 import numpy as np
 import pytest
 
 from dtfehydro.integrator import Integrator, State, conserved
+from dtfehydro.precompile import cache_is_current, compile_kernels
+
+
+def pytest_configure(config):
+    if hasattr(config, "workerinput"):  # an xdist worker: the workers share the cores
+        numba.set_num_threads(1)
+    elif not cache_is_current():  # the controlling process, before any worker starts
+        compile_kernels()
 
 
 @pytest.fixture

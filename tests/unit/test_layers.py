@@ -17,6 +17,7 @@ LAYERS = [
     {"config"},
     {"simulation", "analysis"},
     {"bench"},
+    {"precompile"},
     {"cli", "__init__"},
 ]
 LAYER = {name: k for k, names in enumerate(LAYERS) for name in names}

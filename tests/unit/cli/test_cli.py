@@ -13,7 +13,8 @@ from dtfehydro.io.snapshot import read_snapshot, write_snapshot
 
 
 COMMANDS = ["run", "restart", "sod-compare", "density", "compare", "ics", "ics synthetic", "ics glass", "thermo",
-            "thermo equilibrium", "bench", "bench density", "bench step", "bench kinetic", "bench scaling", "phase"]
+            "thermo equilibrium", "bench", "bench density", "bench step", "bench kinetic", "bench scaling", "phase",
+            "compile"]
 
 
 def _cli(*args):

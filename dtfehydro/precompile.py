@@ -1,0 +1,176 @@
+"""Compile every numba kernel ahead of a run, on several cores at once (``dtfehydro compile``).
+
+A fresh install has an empty numba cache, so the first run of each code path compiles its kernels one after the
+other on one core (about 2 minutes in all, on this project's 2-core reference machine). :func:`compile_kernels` instead runs small workloads that call the
+kernels with the argument types of real runs, split into groups that compile disjoint sets of kernels, one
+process per group; numba's on-disk cache (``cache=True``) then serves every later process. The results of the
+workloads are discarded: compiling is all they are for.
+"""
+import hashlib
+import os
+import pathlib
+import platform
+import time
+from concurrent.futures import ProcessPoolExecutor
+from multiprocessing import get_context
+
+import numba
+import numpy as np
+
+from .analysis.structures import find_structures
+from .bench.flows import random_flow
+from .bench.kinetic import compile_kinetic
+from .cooling.conduction import ThermalConduction
+from .cooling.factory import COOLING_PARAMETERS, make_thermal
+from .estimators.assignment import assign_grid, sph_grid
+from .estimators.dtfe import dtfe_density, dtfe_field
+from .estimators.grids import dtfe_grid
+from .estimators.sph import sph_density, sph_gather_density
+from .integrator import Integrator
+from .schemes import SCHEMES
+from .units import GAMMA_ATOMIC, UnitSystem
+
+_N = {1: 64, 2: 300, 3: 600}  # particles per workload: enough for flips, ghosts and neighbour cells
+
+
+#: Hydro options that switch on kernels of their own (the default noise control, the paper's scheme, the rest).
+_DTFE_OPTIONS = ({}, {"flip_relaxation": 0.0, "conduction": 0.0},
+                 {"viscosity_switch": True, "regularisation": 0.1, "flip_remap": 1.0})
+
+
+def _scheme(name, **options):
+    return SCHEMES[name](GAMMA_ATOMIC, **options)
+
+
+def _steps(scheme, dim, nsteps=3, conduction=None):
+    """A few KDK steps of a scheme on a random periodic flow (every kernel of a step, flips included)."""
+    state = random_flow(_N[dim], dim, seed=dim)
+    integ = Integrator(scheme, conduction=conduction)
+    for _ in range(nsteps):
+        integ.step(state, integ.timestep(state))
+
+
+def _flows():
+    return [random_flow(_N[dim], dim, seed=10 + dim) for dim in (1, 2, 3)]
+
+
+def _dtfe_estimators():
+    """Tessellations (open and periodic), DTFE densities, the Eq. 5 field and fields on grids."""
+    for state in _flows():
+        x, m, box = state.x, state.m, state.box
+        dtfe_density(x, m, None)
+        dtfe_density(x, m, box)
+        dtfe_field(x, m, x[:5] * 0.99, box)
+        if state.x.shape[1] > 1:
+            dtfe_grid(x, m, box, 8, velocities=state.v,
+                      fields=("density", "velocity", "divergence", "vorticity", "shear"))
+            dtfe_grid(x, m, box, 8, average=True, samples=2)
+
+
+def _sph_and_cooling():
+    """SPH densities and steps in 1-3D, mass assignment on grids, the cooling models."""
+    for state in _flows():
+        x, m, box = state.x, state.m, state.box
+        sph_density(x, m, box)
+        sph_gather_density(x, m, box)
+        if state.x.shape[1] > 1:
+            for method in ("ngp", "cic", "tsc"):
+                assign_grid(x, m, box, 8, scheme=method, velocities=state.v, fields=("density", "velocity"))
+            sph_grid(x, m, box, 8, velocities=state.v, fields=("density", "velocity"))
+        _steps(_scheme("sph"), state.x.shape[1])
+        _steps(_scheme("sph", balsara_switch=True, viscosity_switch=True), state.x.shape[1])
+    units = UnitSystem()
+    cooling = {k: key.default for k, key in COOLING_PARAMETERS.items()}
+    for model in ("dm72", "ki02"):
+        make_thermal({**cooling, "model": model}, 5.0 / 3.0, units)(np.full(8, 1e-3), np.full(8, 1e-2), 1e-3)
+
+
+def _dtfe_and_vph_steps():
+    """DTFE steps with every option (rebuilding the tessellation), VPH steps, thermal conduction, structures."""
+    for dim in (1, 2, 3):
+        for options in _DTFE_OPTIONS:
+            _steps(_scheme("dtfe", retriangulation="rebuild", **options), dim)
+    for dim in (2, 3):
+        _steps(_scheme("vph", retriangulation="rebuild"), dim)
+        _steps(_scheme("vph", retriangulation="rebuild", viscosity_switch=False, conduction=0.0,
+                       regularisation=0.1), dim)
+    conduction = ThermalConduction(2.5e3, 1e9, 5.0 / 3.0, 1.27, UnitSystem())
+    for state in _flows():
+        for name in ("dtfe", "sph"):
+            _steps(_scheme(name), state.x.shape[1], nsteps=1, conduction=conduction)
+        if state.x.shape[1] > 1:
+            rho = dtfe_density(state.x, state.m, state.box)
+            find_structures(state.x, state.m, rho / rho.mean(), state.box, threshold=1.5)
+
+
+#: Workloads, stage by stage; the workloads of a stage run in processes of their own at the same time and
+#: compile disjoint sets of kernels (a later stage loads what an earlier one compiled from the cache).
+STAGES = ((_dtfe_estimators, _sph_and_cooling), (compile_kinetic, _dtfe_and_vph_steps))
+
+
+def _run(workload):
+    t0 = time.perf_counter()
+    workload()
+    return workload.__name__.strip("_"), time.perf_counter() - t0
+
+
+_PACKAGE = pathlib.Path(__file__).resolve().parent
+
+
+def _stamp_path():
+    """Where the last complete compilation is recorded: numba's cache directory of the package."""
+    return pathlib.Path(os.environ.get("NUMBA_CACHE_DIR") or _PACKAGE / "__pycache__") / "dtfehydro-compiled.txt"
+
+
+def _source_hash():
+    """SHA-256 of the package's sources, numba, numpy and Python versions (what the cached kernels depend on)."""
+    h = hashlib.sha256(f"{numba.__version__} {np.__version__} {platform.python_version()}".encode())
+    for path in sorted(_PACKAGE.rglob("*.py")):
+        h.update(str(path.relative_to(_PACKAGE)).encode())
+        h.update(path.read_bytes())
+    return h.hexdigest()
+
+
+def cache_is_current():
+    """True when :func:`compile_kernels` ran to the end on the current sources (nothing left to compile)."""
+    try:
+        return _stamp_path().read_text().strip() == _source_hash()
+    except OSError:
+        return False
+
+
+def compile_kernels(jobs=None, progress=None):
+    """Compile the kernels of the :data:`STAGES` workloads into numba's cache, ``jobs`` processes at a time.
+
+    Parameters
+    ----------
+    jobs : int, optional
+        Worker processes (default: the number of CPUs, at most the workloads of a stage).
+    progress : callable, optional
+        Called as ``progress(workload, seconds)`` when a workload is done.
+
+    Returns
+    -------
+    dict
+        Seconds per workload.
+    """
+    jobs = max(1, min(jobs or os.cpu_count() or 1, max(len(stage) for stage in STAGES)))
+    done = {}
+    with ProcessPoolExecutor(jobs, mp_context=get_context("spawn")) as pool:
+        for stage in STAGES:
+            for name, seconds in pool.map(_run, stage):
+                done[name] = seconds
+                if progress is not None:
+                    progress(name, seconds)
+    try:
+        _stamp_path().parent.mkdir(parents=True, exist_ok=True)
+        _stamp_path().write_text(_source_hash() + "\n")
+    except OSError:  # a read-only install: the kernels are cached (or not) where numba could write them
+        pass
+    return done
+
+
+if __name__ == "__main__":  # pragma: no cover - python -m dtfehydro.precompile
+    t0 = time.perf_counter()
+    compile_kernels(progress=lambda n, s: print(f"{n}: {s:.1f} s", flush=True))
+    print(f"total {time.perf_counter() - t0:.1f} s")
