@@ -428,7 +428,7 @@ def insert_points(p, order):
     return tri.verts[:ntet], tri.nbrs[:ntet], alive
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def with_initial_simplex(p):
     """The points p (N, D) followed by the D+1 vertices of the initial simplex: a triangle or regular
     tetrahedron of inradius _FAR times the extent of p, centred on it."""
@@ -463,8 +463,26 @@ def triangulate(points, order=None):
     if len(p) >= 2**31 // 8:
         raise ValueError(f"too many points for the Bowyer-Watson backend ({n})")
     verts, nbrs, alive = insert_points(p, morton_order(p[:n]) if order is None else np.asarray(order, np.int64))
-    verts, nbrs = verts.astype(np.int64), nbrs.astype(np.int64)
-    keep = alive & np.all(verts < n, axis=1)
-    new_id = np.full(len(verts) + 1, -1, dtype=np.int64)  # index -1 maps to -1 through the last entry
-    new_id[:-1][keep] = np.arange(int(keep.sum()))
-    return verts[keep], new_id[nbrs[keep]]
+    return _compact(verts, nbrs, alive, n)
+
+
+@njit(cache=True, nogil=True)
+def _compact(verts, nbrs, alive, n):
+    """The live simplices without a vertex of the initial simplex, renumbered, as int64 (simplices, neighbours),
+    -1 for a neighbour that was dropped."""
+    k = verts.shape[1]
+    new_id = np.full(verts.shape[0], -1, dtype=np.int64)
+    m = 0
+    for t in range(verts.shape[0]):
+        if alive[t] and verts[t].max() < n:
+            new_id[t] = m
+            m += 1
+    simp = np.empty((m, k), dtype=np.int64)
+    out = np.empty((m, k), dtype=np.int64)
+    for t in range(verts.shape[0]):
+        s = new_id[t]
+        if s >= 0:
+            for j in range(k):
+                simp[s, j] = verts[t, j]
+                out[s, j] = -1 if nbrs[t, j] < 0 else new_id[nbrs[t, j]]
+    return simp, out

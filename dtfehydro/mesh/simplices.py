@@ -96,38 +96,43 @@ def volume_gradients(vx):
     return vol, grad
 
 
+@njit(cache=True, inline="always")
+def circumsphere(x, cof, cen):
+    """Circumcentre (into cen (D,)) and circumradius of one simplex x (D+1, D), cof (D+1, D) workspace.
+
+    Solves 2 e_k . (c - x_0) = |e_k|^2 with the cofactor inverse of E. A flat simplex gets an infinite
+    radius, so it never passes a containment test.
+    """
+    k, d = x.shape
+    det = _cofactors(x, cof)
+    if det == 0.0:
+        for j in range(d):
+            cen[j] = x[0, j]
+        return np.inf
+    r2 = 0.0
+    for j in range(d):
+        acc = 0.0
+        for v in range(1, k):
+            e2 = 0.0
+            for q in range(d):
+                dq = x[v, q] - x[0, q]
+                e2 += dq * dq
+            acc += 0.5 * e2 * cof[v, j]
+        off = acc / det
+        cen[j] = x[0, j] + off
+        r2 += off * off
+    return np.sqrt(r2)
+
+
 @njit(cache=True, parallel=True)
 def circumspheres(vx):
-    """Circumcentres (M, D) and circumradii (M,) of simplices vx (M, D+1, D).
-
-    Solves 2 e_k . (c - x_0) = |e_k|^2 with the cofactor inverse of E. Flat simplices get an infinite
-    radius, so they never pass a containment test.
-    """
+    """Circumcentres (M, D) and circumradii (M,) of simplices vx (M, D+1, D) (:func:`circumsphere`)."""
     m, k, d = vx.shape
     cen = np.empty((m, d))
     rad = np.empty(m)
     for s in prange(m):
-        x = vx[s]
         cof = np.zeros((k, d))
-        det = _cofactors(x, cof)
-        if det == 0.0:
-            for j in range(d):
-                cen[s, j] = x[0, j]
-            rad[s] = np.inf
-            continue
-        r2 = 0.0
-        for j in range(d):
-            acc = 0.0
-            for v in range(1, k):
-                e2 = 0.0
-                for q in range(d):
-                    dq = x[v, q] - x[0, q]
-                    e2 += dq * dq
-                acc += 0.5 * e2 * cof[v, j]
-            off = acc / det
-            cen[s, j] = x[0, j] + off
-            r2 += off * off
-        rad[s] = np.sqrt(r2)
+        rad[s] = circumsphere(vx[s], cof, cen[s])
     return cen, rad
 
 

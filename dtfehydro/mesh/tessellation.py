@@ -37,7 +37,7 @@ from scipy.spatial import Delaunay, QhullError
 from ..validation import check_duplicates, check_positions
 from .bowyer_watson import triangulate
 from .ghosts import ghost_points, perturbation, perturbation_at_spacing
-from .simplices import circumspheres, simplex_points, simplex_volumes, star_sum, star_sum_vectors, vertex_stars
+from .simplices import circumsphere, circumspheres, simplex_points, simplex_volumes, star_sum, star_sum_vectors, vertex_stars
 
 # initial ghost margin in mean spacings: just above the largest Delaunay circumradius of Poisson sets
 # of ~1e5 points (1.6 in 3D, 2.2 in 2D); clustered sets grow it to the measured need.
@@ -152,27 +152,63 @@ def _line(x, box):
                         _location=(ext_pts, ext_orig.astype(np.int64), ext_simp, nb))
 
 
-def _slabs(moved, backend, width, margin):
-    """Triangulations of the ghost-extended point set, with the circumcentre range [lo, hi) in x each
-    one is responsible for: [(simplices, neighbours, lo, hi)].
+def _slabs(moved, box, backend, margin):
+    """Triangulations of the ghost-extended point set and the simplices each one keeps: the one translate of
+    each periodic simplex whose circumcentre lies in the box and in the slab's range [lo, hi) along x.
+    Returns [(simplices, neighbours, kept simplices, largest kept circumradius)].
 
     With the Bowyer-Watson backend and several numba threads, large sets are cut into slabs along x,
-    each holding the points within the margin of its range, triangulated on parallel threads. A simplex
-    kept by a slab (circumcentre in its range, radius <= margin) has its circumsphere inside the slab's
-    points, so it is the same Delaunay simplex as in one global triangulation.
+    each holding the points within the margin of its range, triangulated and filtered on parallel threads
+    (nothing of it holds the GIL). A simplex kept by a slab (circumcentre in its range, radius <= margin) has
+    its circumsphere inside the slab's points, so it is the same Delaunay simplex as in one global
+    triangulation.
     """
+    width = box[0]
     k = min(get_num_threads(), len(moved) // _SLAB_MIN_POINTS, int(width // (2.0 * margin)))
     cuts = width * np.arange(k + 1) / max(k, 1)
     idx = [np.flatnonzero((moved[:, 0] >= cuts[j] - margin) & (moved[:, 0] < cuts[j + 1] + margin))
            for j in range(k)] if backend == "bowyer-watson" and k >= 2 else []
     if not idx or min(len(i) for i in idx) < _SLAB_MIN_POINTS // 4:
         ext, nbrs = _triangulate(moved, backend)  # one piece (also when clustered along x)
-        return [(ext, nbrs, -np.inf, np.inf)]
-    with ThreadPoolExecutor(k) as pool:
-        parts = list(pool.map(lambda i: triangulate(moved[i], order=np.arange(len(i)))[0], idx))
+        return [(ext, nbrs, *_kept(moved, ext, -np.inf, np.inf, box))]
     lo, hi = cuts.copy(), cuts[1:].copy()
     lo[0], hi[-1] = -np.inf, np.inf
-    return [(i[s], None, lo[j], hi[j]) for j, (i, s) in enumerate(zip(idx, parts))]
+
+    def slab(j):
+        ext = idx[j][triangulate(moved[idx[j]], order=np.arange(len(idx[j])))[0]]
+        return (ext, None, *_kept(moved, ext, lo[j], hi[j], box))
+
+    with ThreadPoolExecutor(k) as pool:
+        return list(pool.map(slab, range(k)))
+
+
+@njit(cache=True, nogil=True)
+def _kept_mask(moved, ext, lo, hi, box):
+    m, k = ext.shape
+    d = moved.shape[1]
+    keep = np.zeros(m, dtype=np.bool_)
+    x = np.empty((k, d))
+    cof = np.zeros((k, d))
+    cen = np.empty(d)
+    need = 0.0
+    for s in range(m):
+        for a in range(k):
+            for c in range(d):
+                x[a, c] = moved[ext[s, a], c]
+        rad = circumsphere(x, cof, cen)
+        inside = cen[0] >= lo and cen[0] < hi
+        for c in range(d):
+            inside = inside and cen[c] >= 0.0 and cen[c] < box[c]
+        if inside:
+            keep[s] = True
+            need = max(need, rad)
+    return keep, need
+
+
+def _kept(moved, ext, lo, hi, box):
+    """(simplices of ext whose circumcentre lies in the box with x in [lo, hi), their largest circumradius)."""
+    keep, need = _kept_mask(moved, ext, float(lo), float(hi), np.asarray(box, dtype=np.float64))
+    return ext[keep], need
 
 
 def _tiles(points, simplices, vol_box):
@@ -196,23 +232,63 @@ def _lowest_vertex_real(orig_v, img_v, d):
 
 
 @njit(cache=True, parallel=True)
-def _sort_rows(key):
-    """Sort each row of key in place (insertion sort of D+1 entries); return the permutation."""
-    m, k = key.shape
+def _vertex_order(orig_v, img_v):
+    """(particle, image) key of every vertex, the keys sorted within each simplex (insertion sort of D+1
+    entries), and the permutation that sorts them."""
+    m, k = orig_v.shape
+    d = img_v.shape[2]
+    key = np.empty((m, k), dtype=np.int64)
     within = np.empty((m, k), dtype=np.int64)
     for s in prange(m):
         for a in range(k):
-            within[s, a] = a
-        for a in range(1, k):
-            kv, wv = key[s, a], within[s, a]
+            code = 0
+            for c in range(d):
+                code = code * 3 + img_v[s, a, c] + 1
+            kv = np.int64(orig_v[s, a]) * 3**d + code
             b = a - 1
             while b >= 0 and key[s, b] > kv:
                 key[s, b + 1] = key[s, b]
                 within[s, b + 1] = within[s, b]
                 b -= 1
             key[s, b + 1] = kv
-            within[s, b + 1] = wv
-    return within
+            within[s, b + 1] = a
+    return key, within
+
+
+@njit(cache=True, inline="always")
+def _row_less(key, r, q):
+    """Row r of key before row q, lexicographically."""
+    for a in range(key.shape[1]):
+        if key[r, a] != key[q, a]:
+            return key[r, a] < key[q, a]
+    return False
+
+
+@njit(cache=True, parallel=True)
+def _lexsort_rows(key, n):
+    """The stable lexicographic order of the rows of key (np.lexsort of its columns, first column first):
+    a counting sort by the particle of the first key, then an insertion sort of each particle's few rows."""
+    m, k = key.shape
+    base = key[:, 0] // 3 ** (k - 1) if m else key[:, 0]
+    start = np.zeros(n + 1, dtype=np.int64)
+    for s in range(m):
+        start[base[s] + 1] += 1
+    for i in range(n):
+        start[i + 1] += start[i]
+    fill = start[:-1].copy()
+    rows = np.empty(m, dtype=np.int64)
+    for s in range(m):
+        rows[fill[base[s]]] = s
+        fill[base[s]] += 1
+    for i in prange(n):
+        for a in range(start[i] + 1, start[i + 1]):
+            r = rows[a]
+            b = a - 1
+            while b >= start[i] and _row_less(key, r, rows[b]):
+                rows[b + 1] = rows[b]
+                b -= 1
+            rows[b + 1] = r
+    return rows
 
 
 @njit(cache=True, parallel=True)
@@ -235,16 +311,11 @@ def _canonical_order(orig_v, img_v, d):
     """Sort vertices within each simplex and the simplices themselves by (particle, image) keys, so the
     result depends only on the tessellation, not on the backend's output order, the ghosts or the margin.
     Returns (simplices, images, rows), rows the order of the input simplices."""
-    key, _, _ = _vertex_keys(orig_v, img_v, d)
-    within = _sort_rows(key)
-    if key.max() < 2**31:  # pack pairs of keys into one int64 each: a 2-key lexsort instead of D+1 keys
-        packed = [key[:, k] << 32 | key[:, k + 1] for k in range(0, key.shape[1] - 1, 2)]
-        if key.shape[1] % 2:
-            packed.append(key[:, -1])
-        rows = np.lexsort(packed[::-1])
-    else:
-        rows = np.lexsort(key.T[::-1])
-    return (*_gather(np.ascontiguousarray(orig_v), np.ascontiguousarray(img_v), rows, within), rows)
+    orig_v = np.ascontiguousarray(orig_v, dtype=np.int64)
+    img_v = np.ascontiguousarray(img_v, dtype=np.int8)
+    key, within = _vertex_order(orig_v, img_v)
+    rows = _lexsort_rows(key, int(orig_v.max(initial=-1)) + 1)
+    return (*_gather(orig_v, img_v, rows, within), rows)
 
 
 def canonical_order(vertex_particles, vertex_images):
@@ -314,19 +385,6 @@ def _open_delaunay(x, backend):
     return tess
 
 
-def _keep_in_box(slabs, moved, b):
-    """The one translate of each periodic simplex whose circumcentre lies in the box (and in its slab's
-    range), and the largest circumradius kept: a kept simplex is a true Delaunay simplex if its sphere lies
-    inside the ghost region, i.e. if that radius is at most the margin."""
-    kept, need = [], 0.0
-    for ext, _, lo, hi in slabs:
-        cen, rad = circumspheres(simplex_points(moved, ext))
-        keep = np.all((cen >= 0.0) & (cen < b), axis=1) & (cen[:, 0] >= lo) & (cen[:, 0] < hi)
-        kept.append(ext[keep])
-        need = max(need, float(rad[keep].max(initial=0.0)))
-    return np.concatenate(kept), need
-
-
 def _keep_lowest_real(ext, moved, orig, img, b):
     """For co-spherical sets, whose circumcentres on the box boundary can be counted twice or never: the
     translate whose lowest (particle, image) vertex is a real particle, and the margin it needs per axis."""
@@ -348,9 +406,9 @@ def _periodic_delaunay(x, b, margin, backend):
     for _ in range(20):
         pts, orig, img, moved = ghost_points(x, b, m, noise)
         # the backend tested the emptiness of the perturbed points' circumspheres
-        slabs = _slabs(moved, backend, b[0], m[0])
-        ext_keep, need = _keep_in_box(slabs, moved, b)
-        need = np.full(d, need)
+        slabs = _slabs(moved, b, backend, m[0])
+        ext_keep = np.concatenate([kept for _, _, kept, _ in slabs])
+        need = np.full(d, max(r for _, _, _, r in slabs))
         tiles, vol = _tiles(pts, ext_keep, vol_box)
         ext, nbrs = slabs[0][:2] if len(slabs) == 1 else (None, None)
         if not tiles and np.all(need <= m):
