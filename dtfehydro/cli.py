@@ -14,7 +14,9 @@ log = logging.getLogger("dtfehydro")
 def _cmd_run(args):
     from .config import load_config
     from .io import checkpoint as ckpt
-    from .simulation.driver import Simulation
+    from .simulation.distributed import simulation_class
+
+    Simulation = simulation_class()
 
     cfg = load_config(args.config, args.param)
     if args.restart:
@@ -34,7 +36,9 @@ def _cmd_run(args):
 
 def _cmd_restart(args):
     from .io import checkpoint as ckpt
-    from .simulation.driver import Simulation
+    from .simulation.distributed import simulation_class
+
+    Simulation = simulation_class()
 
     try:
         sim = Simulation.from_checkpoint(args.checkpoint, args.param, until=args.until, output_dir=args.output_dir)
@@ -58,7 +62,7 @@ def _finish(sim):
         return 128 + int(exc.signum)
     cfg = sim.cfg
     print(f"run {sim.run_name}: step {sim.state.step} at t = {sim.state.t:.6g}; outputs in {sim.dir}")
-    if cfg["Analysis"]["sod_compare"]:
+    if cfg["Analysis"]["sod_compare"] and _rank() == 0:
         from .analysis.shocktube import compare_runs
 
         result = compare_runs([sim.dir], out=os.path.join(sim.dir, "sod_compare.png"))
@@ -593,8 +597,17 @@ def _bench_options(parser):
     parser.set_defaults(func=_cmd_bench)
 
 
+def _rank():
+    """This process's MPI rank (0 without an MPI launcher; mpi4py is imported only under one)."""
+    from .parallel.comm import under_mpi, world
+
+    return world().rank if under_mpi() else 0
+
+
 def main(argv=None):
     args = build_parser().parse_args(argv)
+    if _rank():  # under mpiexec only rank 0 prints: errors of a run are raised on every rank together
+        sys.stdout = sys.stderr = open(os.devnull, "w")
     handler = logging.StreamHandler()
     handler.setFormatter(logging.Formatter("%(levelname)s: %(message)s"))
     handler.setLevel(logging.INFO if args.verbose else logging.WARNING)

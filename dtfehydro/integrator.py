@@ -75,10 +75,16 @@ class Integrator:
         terms at fixed density (:func:`dtfehydro.cooling.factory.make_thermal`); None for adiabatic runs.
     conduction : ThermalConduction, optional
         Thermal conduction (:func:`dtfehydro.cooling.conduction.make_conduction`); None for none.
+    particle_sum : callable, optional
+        The sum over all particles of a per-particle array of the state (the radiated and injected energies);
+        default ``float(np.sum(values))``. A rank of a distributed run, whose state also holds halo copies,
+        sums its own particles across the ranks.
     """
 
-    def __init__(self, scheme, cfl=0.3, dt_min=1e-12, dt_max=np.inf, thermal=None, conduction=None):
+    def __init__(self, scheme, cfl=0.3, dt_min=1e-12, dt_max=np.inf, thermal=None, conduction=None,
+                 particle_sum=None):
         self.scheme = scheme
+        self.particle_sum = particle_sum or (lambda values: float(np.sum(values)))
         self.thermal = thermal
         self.conduction = conduction
         self.cfl = float(cfl)
@@ -94,6 +100,11 @@ class Integrator:
             self._geo = self.scheme.geometry(state.x, state.m, state.box)
             self._geo_key = key
         return self._geo
+
+    def outputs(self, state):
+        """(density, pressure, support radius H) of every particle at the state's positions, for snapshots."""
+        geo = self.geometry(state)
+        return geo.density, self.scheme.pressure(geo, state.u), self.scheme.support_radius(geo, state.m)
 
     def prepare(self, state):
         """The geometry at the state's positions and the scheme's per-particle fields evolved to the state's
@@ -130,8 +141,8 @@ class Integrator:
         if self.thermal is None:
             return
         state.u, radiated, injected = self.thermal(state.u, geo.density, half_dt)
-        state.radiated += float(np.sum(state.m * radiated))
-        state.injected += float(np.sum(state.m * injected))
+        state.radiated += self.particle_sum(state.m * radiated)
+        state.injected += self.particle_sum(state.m * injected)
 
     def step(self, state, dt, t_new=None):
         """Advance the state by dt in place (kick, drift, re-triangulate, kick).

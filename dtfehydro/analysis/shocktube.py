@@ -118,7 +118,8 @@ def _last_snapshot(path):
     """A snapshot file, or the latest snapshot (largest time) in a run directory."""
     if os.path.isfile(path):
         return path, read_snapshot(path)
-    files = [f for f in glob.glob(os.path.join(path, "**", "*_[0-9][0-9][0-9][0-9].hdf5"), recursive=True)
+    files = [f for pattern in ("*_[0-9][0-9][0-9][0-9].hdf5", "*_[0-9][0-9][0-9][0-9].0.hdf5")  # one file, a set
+             for f in glob.glob(os.path.join(path, "**", pattern), recursive=True)
              if os.sep + "restart" + os.sep not in f]
     if not files:
         raise ValueError(f"{path}: no snapshot files (*_NNNN.hdf5) found")

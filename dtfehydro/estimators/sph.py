@@ -24,7 +24,7 @@ from ..validation import check_particles
 from .kernels import m4_w, neighbour_number
 from .neighbours import knn
 
-__all__ = ["smoothing_lengths", "sph_density", "hk89_density", "sph_gather_density", "sph_field"]
+__all__ = ["smoothing_lengths", "sph_density", "hk89_density", "hk89_sums", "sph_gather_density", "sph_field"]
 
 
 # --------------------------------------------------------------------------------------------
@@ -111,12 +111,20 @@ def sph_density(positions, masses, box=None, n_neighbours=None):
 def hk89_density(pos, m, box, n):
     """:func:`sph_density` on validated arrays with n neighbours; also returns the k-NN lists (N, n)
     (row i: the particles within 2 h_i, i first), which the SPH hydro scheme builds its pairs from."""
-    npart, dim = pos.shape
     h, dist, idx = _knn_smoothing(pos, box, n)
+    return hk89_sums(dist, idx, h, m, pos.shape[1]), h, idx
+
+
+def hk89_sums(dist, idx, h, m, dim):
+    """HK89 densities 0.5 (sum_j m_j W(r_ij, h_i) + sum_j m_j W(r_ij, h_j)) (N,) from the k-NN lists: distances
+    and indices (N, n) of the n inner neighbours of every particle (i first), h (N,), masses (N,). An index
+    < 0 (a particle that a rank of a distributed run does not hold) adds to no sum."""
     on_i, on_j = _pair_weights(dist, idx, h, m, dim)        # m_j W(r_ij, h_i) and m_i W(r_ij, h_i), (N, n)
     gather = on_i.sum(axis=1)
-    scatter = np.bincount(idx.ravel(), weights=on_j.ravel(), minlength=npart)
-    return 0.5 * (gather + scatter), h, idx
+    flat = idx.ravel()
+    held = flat >= 0
+    scatter = np.bincount(flat[held], weights=on_j.ravel()[held], minlength=len(h))
+    return 0.5 * (gather + scatter)
 
 
 @njit(cache=True, parallel=True)

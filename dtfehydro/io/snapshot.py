@@ -24,7 +24,7 @@ from ..units import GAMMA_ATOMIC, KM_S_CM_S, KPC_CM, MASS_1E10_MSUN_G, UnitSyste
 
 __all__ = [
     "Snapshot", "SnapshotReadError", "write_snapshot", "read_snapshot", "snapshot_files", "read_group",
-    "EXTRA_SCALINGS",
+    "sorted_by_id", "EXTRA_SCALINGS",
 ]
 
 SMOOTHING_CONVENTION = "support radius H (W=0 for r>=H); Monaghan h = H/2"
@@ -623,6 +623,20 @@ def _joined(paths: list[str], parts: list[Snapshot]) -> Snapshot:
                     internal_energy=cat("internal_energy"), ids=cat("ids"), box=first.box, time=first.time,
                     density=cat("density"), smoothing_length=cat("smoothing_length"), extra=extra,
                     gamma=first.gamma, units=first.units, attrs=first.attrs)
+
+
+def sorted_by_id(snap: Snapshot) -> Snapshot:
+    """The snapshot with its particles in increasing id (the order of the serial arrays of a run)."""
+    order = np.argsort(snap.ids, kind="stable")
+
+    def take(a):
+        return None if a is None else a[order]
+
+    return Snapshot(positions=snap.positions[order], velocities=snap.velocities[order], masses=snap.masses[order],
+                    internal_energy=snap.internal_energy[order], ids=snap.ids[order], box=snap.box, time=snap.time,
+                    density=take(snap.density), smoothing_length=take(snap.smoothing_length),
+                    extra={k: v[order] for k, v in snap.extra.items()}, gamma=snap.gamma, units=snap.units,
+                    attrs=snap.attrs)
 
 
 def read_snapshot(path) -> Snapshot:

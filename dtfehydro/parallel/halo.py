@@ -10,6 +10,14 @@ import numpy as np
 from .keys import BITS, interleave, key_range, morton_keys
 
 
+def largest_move(positions, origin, box, comm):
+    """(the largest distance any particle of any rank moved from ``origin`` to ``positions`` (H, D), periodic
+    minimum images; the displacements (H, D)) (collective)."""
+    step = positions - origin
+    step -= box * np.floor(step / box + 0.5)
+    return float(comm.max(np.float64(np.sqrt(np.max(np.sum(step**2, axis=1), initial=0.0))))), step
+
+
 def ranges(first, end):
     """Concatenation of arange(first[k], end[k]) over k (vectorised)."""
     lens = np.asarray(end, dtype=np.int64) - np.asarray(first, dtype=np.int64)

@@ -5,6 +5,9 @@ blocks of :data:`BLOCK` consecutive ids; the values of block b go to rank b mod 
 and adds them one after the other; the block partial sums go to rank 0, which adds them in block order
 and broadcasts the total. Where a particle lives never changes the order, so the result is independent of
 R and of the decomposition. Minima and maxima (the time step) are exact anyway (``comm.min``/``comm.max``).
+
+:func:`serial_sum` instead gives the bits of the serial code's ``np.sum`` over its arrays (the values
+gathered on rank 0 in id order), which a distributed run needs to repeat a serial run exactly.
 """
 import numpy as np
 from numba import njit
@@ -53,3 +56,23 @@ def ordered_sum(values, ids, comm):
         total = total[0] if len(total) else np.zeros(flat.shape[1])
     total = comm.bcast(total)
     return float(total[0]) if v.ndim == 1 else total.reshape(v.shape[1:])
+
+
+def gathered_by_id(ids, comm, *arrays):
+    """Every rank's rows of the arrays, joined on rank 0 in increasing ``ids`` (the order of the serial
+    arrays); None on the other ranks (collective)."""
+    all_ids = comm.gather_rows(np.asarray(ids, dtype=np.int64))
+    rows = [comm.gather_rows(np.ascontiguousarray(a)) for a in arrays]
+    if comm.rank != 0:
+        return None
+    order = np.argsort(all_ids, kind="stable")
+    return [r[order] for r in rows]
+
+
+def serial_sum(values, ids, comm):
+    """``float(np.sum(v))`` of the serial array v of all ranks' values (N,) in increasing id: the same
+    floating-point operations as a one-rank run (numpy's pairwise sum over the array in id order), done on
+    rank 0 and broadcast (collective). Exact reproduction costs a gather of N values; :func:`ordered_sum`
+    is the scalable rank-count independent sum where the serial bits are not needed."""
+    joined = gathered_by_id(ids, comm, np.asarray(values, dtype=np.float64))
+    return comm.bcast(None if joined is None else float(np.sum(joined[0])))

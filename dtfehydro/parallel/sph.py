@@ -61,7 +61,7 @@ def _certified_neighbours(halo, region, rows_ids, k, comm):
         halo.import_cells(region.coords(region.add(want)))
 
 
-def _support_error(support, box):
+def support_error(support, box):
     """The serial one-line errors for a kernel support beyond half the box or of zero length (or None)."""
     if np.any(support > 0.5 * np.min(box)):
         return ("kernel support 2h exceeds half the periodic box "
@@ -94,7 +94,7 @@ def distributed_sph_density(particles, box, dec, comm, n_neighbours=None):
     halo.import_cells(region.coords(region.add(region.dilated(cells, 1.5 * guess))))
     dist, idx = _certified_neighbours(halo, region, ids, nn + 1, comm)
     support = 0.5 * (dist[:, nn - 1] + dist[:, nn])
-    comm.raise_together(_support_error(support, b))
+    comm.raise_together(support_error(support, b))
     h = 0.5 * support
     m = np.asarray(particles["masses"], dtype=np.float64)
     on_i, on_j = _row_weights(dist[:, :nn], idx[:, :nn], h, halo.held["masses"], m, d)

@@ -24,7 +24,7 @@ from ..mesh.tessellation import canonical_order
 from ..validation import check_duplicates, check_positions
 from .cells import Region, halo_level
 from .decomposition import check_rank_count
-from .halo import Halo
+from .halo import Halo, largest_move
 from .keys import cell_coords
 from .noise import perturbation_rows
 
@@ -44,7 +44,8 @@ class DistributedTessellation:
     (the serial translate: x = positions[s] + images * box); ``ring`` (M,): 1 for the simplices incident to
     one of this rank's particles, r for those certified for the r-th ring of centres; ``complete`` (H,):
     held particles whose whole star is among the simplices. ``n`` is the global particle number, ``rounds``
-    the halo rounds taken and ``points`` the points of the last local triangulation.
+    the halo rounds taken and ``points`` the points of the last local triangulation; ``halo``, ``region``
+    and ``origin`` (positions when imported) the held set, for :func:`moved_tessellation`.
     """
 
     dim: int
@@ -60,6 +61,9 @@ class DistributedTessellation:
     complete: np.ndarray
     rounds: int
     points: int
+    halo: Halo | None = None
+    region: Region | None = None
+    origin: np.ndarray | None = None
     _stars: tuple | None = None
 
     @property
@@ -160,6 +164,11 @@ def _canonical_set(simp, ring, held, img, halo, noise, box, comm):
     return s, images[starts], ring
 
 
+class NotCertified(RuntimeError):
+    """A fixed held set cannot certify the tessellation at moved positions (raised on every rank together):
+    the caller imports a larger region and starts over."""
+
+
 def distributed_delaunay(particles, box, dec, comm, *, rings=1, reach=None):
     """The certified simplices around this rank's particles (collective).
 
@@ -182,6 +191,7 @@ def distributed_delaunay(particles, box, dec, comm, *, rings=1, reach=None):
     Returns
     -------
     DistributedTessellation
+        With its ``halo`` and ``region``, for :func:`moved_tessellation`.
     """
     x, ids = particles["positions"], np.asarray(particles["ids"], dtype=np.int64)
     error = None
@@ -203,17 +213,43 @@ def distributed_delaunay(particles, box, dec, comm, *, rings=1, reach=None):
     halo = Halo({"ids": ids, "positions": x}, b, dec, region.level, comm)
     first = rings * (REACH[d] if reach is None else reach) * spacing
     want = region.dilated(np.unique(cell_coords(x, b, region.level), axis=0), first)
-    slack = 4.0 * PERTURBATION * spacing  # connectivity coordinates are off the positions by < 2e-8 spacings
+    return _certified(halo, region, n, comm, rings, want, 0.0, None)
+
+
+def moved_tessellation(tess, positions, comm, *, rings=1):
+    """The certified simplices of the same held particles at new ``positions`` (H,) (inside the box), without
+    importing anything (collective). Every particle moved by at most d since its cells were imported, so a
+    sphere whose d-neighbourhood lies in the held cells still has all its particles on the rank. Raises
+    :class:`NotCertified` on every rank when some needed simplex is not certified."""
+    halo, region = tess.halo, tess.region
+    moved, step = largest_move(positions, tess.origin, region.box, comm)
+    # a particle that crossed a box face since the import is centred at the image next to where it was
+    home = np.rint((tess.origin + step - positions) / region.box).astype(np.int64)
+    halo.held["positions"] = np.ascontiguousarray(positions)
+    return _certified(halo, region, tess.n, comm, rings, None, moved * (1.0 + 1e-9), tess.origin, home)
+
+
+def _certified(halo, region, n, comm, rings, want, moved, origin, home=None):
+    """The certification loop of :func:`distributed_delaunay` (``want``: the first cells to import, None for
+    a fixed held set whose particles moved by at most ``moved`` from ``origin``, their positions when
+    imported). The centres are the own particles' copies at image ``home`` (H, D) (default 0)."""
+    b = region.box
+    d = len(b)
+    spacing = (float(np.prod(b)) / n) ** (1.0 / d)
+    slack = 4.0 * PERTURBATION * spacing + moved  # connectivity coordinates are off by < 2e-8 spacings
     for rounds in range(1, _MAX_ROUNDS + 1):
-        new = region.add(want)
-        halo.import_cells(np.unique(region.coords(new) % region.g, axis=0))
-        held, img, moved, simp, nbrs, noise = _local_triangulation(halo, region, n, b)
-        centre = (halo.held["owner"][held] == comm.rank) & np.all(img == 0, axis=1)
+        if want is not None:
+            new = region.add(want)
+            halo.import_cells(np.unique(region.coords(new) % region.g, axis=0))
+        held, img, pts, simp, nbrs, noise = _local_triangulation(halo, region, n, b)
+        centre = (halo.held["owner"][held] == comm.rank) & np.all(img == (0 if home is None else home[held]), axis=1)
         ring, last = _rings(centre, simp, rings)
         need = ring > 0
-        bad, cen, rad = _uncertified(region, moved, simp[need], nbrs[need], slack)
+        bad, cen, rad = _uncertified(region, pts, simp[need], nbrs[need], slack)
         if int(comm.sum_int(np.int64(bad.sum()))) == 0:
             break
+        if want is None:
+            raise NotCertified("the held particles moved too far for their halo")
         want = region.box_codes(*region.ball_boxes(cen[bad], _GROW * rad[bad] + region.width.max()))
     else:
         raise ValueError(f"the halo could not be certified in {_MAX_ROUNDS} rounds (too few particles for "
@@ -222,4 +258,5 @@ def distributed_delaunay(particles, box, dec, comm, *, rings=1, reach=None):
     complete = np.zeros(len(halo.held["ids"]), dtype=bool)
     complete[held[last]] = True
     return DistributedTessellation(d, n, b, comm.rank, halo.held["ids"], halo.held["positions"],
-                                   halo.held["owner"], s, images, sring, complete, rounds, len(moved))
+                                   halo.held["owner"], s, images, sring, complete, rounds, len(pts),
+                                   halo, region, halo.held["positions"] if origin is None else origin)

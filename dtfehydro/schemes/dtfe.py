@@ -62,6 +62,7 @@ class DTFEGeometry:
     mass: np.ndarray | None = None     # m_i (N,), for densities with a volume offset
     positions: np.ndarray | None = None  # x_i (N, D), to build the faces on demand
     conduction_pairs: tuple | None = None  # (i, j, G_ij) of the thermal conduction, built on demand
+    particle_sum: object = None  # sum over all particles of a per-particle array (None: np.sum; set across ranks)
 
     @property
     def n_elements(self):
@@ -73,6 +74,11 @@ class DTFEGeometry:
         """Per-particle length (W_i/(D+1))^(1/D) used by the time-step criterion."""
         d = self.tess.dim
         return (self.W / (d + 1)) ** (1.0 / d)
+
+    def total(self, values):
+        """The sum over all particles of values (N,), ``float(np.sum(values))``; on a rank of a distributed run
+        the same sum over every rank's particles (``particle_sum``)."""
+        return float(np.sum(values)) if self.particle_sum is None else self.particle_sum(values)
 
 
 class DTFEScheme(HydroScheme):
@@ -125,7 +131,11 @@ class DTFEScheme(HydroScheme):
         The tessellation is the Delaunay tessellation of x in canonical order however it was obtained
         (kinetic update or rebuild), so the method never changes the result.
         """
-        tess = self.tessellator(x, box)
+        return self.geometry_of(self.tessellator(x, box), x, m)
+
+    def geometry_of(self, tess, x, m):
+        """Volumes, gradients, W_i and the DTFE densities of a given tessellation of x (a rank of a distributed
+        run gives the certified simplices around its particles, in the serial canonical order)."""
         vol, grad = volume_gradients(tess.vertex_coordinates(x))
         W = contiguous_volumes(tess, x, volumes=vol)
         faces = VoronoiFaces.of(tess, x, moments=self.noise.kappa > 0.0) if self.noise.needs_faces else None
@@ -155,7 +165,7 @@ class DTFEScheme(HydroScheme):
             delta = aux[VOLUME_OFFSET]
             change = delta * np.expm1(-dt_previous * c / (self.flip_relaxation * geo.lengths))
             # the offsets sum to zero; what the unequal rates leave over is shared in proportion to W_i
-            aux[VOLUME_OFFSET] = delta + change - geo.W * (float(np.sum(change)) / float(np.sum(geo.W)))
+            aux[VOLUME_OFFSET] = delta + change - geo.W * (geo.total(change) / geo.total(geo.W))
             self._offset_density(geo, aux)
 
     def _offset_density(self, geo, aux):
@@ -167,7 +177,7 @@ class DTFEScheme(HydroScheme):
         delta = aux[VOLUME_OFFSET]
         lo, hi = OFFSET_BOUNDS
         bounded = np.clip(delta, lo * geo.W / d1, hi * geo.W / d1)
-        aux[VOLUME_OFFSET] = bounded + geo.W * (float(np.sum(delta - bounded)) / float(np.sum(geo.W)))
+        aux[VOLUME_OFFSET] = bounded + geo.W * (geo.total(delta - bounded) / geo.total(geo.W))
         geo.density = d1 * geo.mass / (geo.W + d1 * aux[VOLUME_OFFSET])
 
     def _old_star_volumes(self, geo_old, x_old, x_moved):

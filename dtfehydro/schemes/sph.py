@@ -285,10 +285,17 @@ class SPHScheme(HydroScheme):
         union of the lists holds every pair with a non-zero W̄_ij.
         """
         m = np.ascontiguousarray(np.broadcast_to(np.asarray(m, dtype=np.float64), (len(x),)))
-        n_s = neighbour_number(x.shape[1], self.n_neighbours)
-        rho, h, neighbours = hk89_density(x, m, box, n_s)
+        rho, h, neighbours = hk89_density(x, m, box, neighbour_number(x.shape[1], self.n_neighbours))
+        return self.geometry_of(x, m, box, rho, h, neighbours)
+
+    def geometry_of(self, x, m, box, rho, h, neighbours):
+        """The pair geometry of given HK89 densities, smoothing lengths and k-NN lists (N, N_s) (a rank of a
+        distributed run gives the lists of its held particles; an entry < 0, a particle it does not hold,
+        makes no pair)."""
         rows, cols = np.nonzero(_run(_owned_neighbours, neighbours.size, neighbours))
         pair_i, pair_j = rows.astype(np.int64), neighbours[rows, cols].astype(np.int64)
+        held = pair_j >= 0
+        pair_i, pair_j = pair_i[held], pair_j[held]
         periodic = box is not None
         boxv = np.ones(x.shape[1]) if box is None else np.broadcast_to(np.asarray(box, np.float64), (x.shape[1],))
         sep, dist, slope = _run(_pair_geometry, pair_i.size, x, h, np.ascontiguousarray(boxv), periodic,

@@ -102,14 +102,13 @@ class Simulation:
     def to_snapshot(self):
         """The current state as a Snapshot, with densities, pressures, smoothing lengths (and temperatures)."""
         st = self.state
-        geo = self.integrator.geometry(st)
-        extra = {"Pressure": self.scheme.pressure(geo, st.u), **st.aux}
+        density, pressure, support = self.integrator.outputs(st)
+        extra = {"Pressure": pressure, **st.aux}
         c = self.cfg["Cooling"]
         if c["model"] != "none":
             extra["Temperature"] = temperature_from_internal_energy(st.u, mu=c["mean_molecular_weight"],
                                                                     gamma=self.gamma, units=self.units)
-        return Snapshot(st.x, st.v, st.m, st.u, st.ids, st.box, time=st.t, density=geo.density,
-                        smoothing_length=self.scheme.support_radius(geo, st.m),
+        return Snapshot(st.x, st.v, st.m, st.u, st.ids, st.box, time=st.t, density=density, smoothing_length=support,
                         extra=extra, gamma=self.gamma, units=self.units,
                         attrs={**self.attrs, "scheme": self.scheme.name, "step": st.step})
 
@@ -123,15 +122,19 @@ class Simulation:
         log.info("wrote %s at t = %.6g (step %d)", path, self.state.t, self.state.step)
         return path
 
+    def checkpoint_info(self, reason):
+        """The /Checkpoint group of the current state (everything besides the particles to continue the run)."""
+        st = self.state
+        return {"step": st.step, "time": st.t, "n_outputs": self.n_outputs,
+                "next_statistics_time": self.schedule.next_statistics, "radiated": st.radiated,
+                "injected": st.injected, "next_checkpoint_time": self.schedule.next_checkpoint,
+                "dt_previous": st.dt_previous, "reason": reason, "config": dump_config(self.cfg)}
+
     def write_checkpoint(self, reason):
         """Write restart/<basename>_<step>.hdf5 atomically and prune old checkpoints."""
         st = self.state
         path = os.path.join(self.restart_dir, f"{self.restarts['basename']}_{st.step:06d}.hdf5")
-        ckpt.write_checkpoint(path, self.to_snapshot(), {
-            "step": st.step, "time": st.t, "n_outputs": self.n_outputs,
-            "next_statistics_time": self.schedule.next_statistics, "radiated": st.radiated, "injected": st.injected,
-            "next_checkpoint_time": self.schedule.next_checkpoint, "dt_previous": st.dt_previous, "reason": reason,
-            "config": dump_config(self.cfg)})
+        ckpt.write_checkpoint(path, self.to_snapshot(), self.checkpoint_info(reason))
         ckpt.prune(self.restart_dir, self.restarts["keep"])
         log.info("checkpoint %s (%s) at t = %.6g, step %d", path, reason, st.t, st.step)
         return path

@@ -13,7 +13,7 @@ LAYERS = [
     {"estimators"},
     {"parallel"},
     {"schemes", "cooling", "integrator"},
-    {"ics"},
+    {"ics", "distributed"},
     {"config"},
     {"simulation", "analysis"},
     {"bench"},
