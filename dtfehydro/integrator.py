@@ -59,6 +59,11 @@ def conserved(state):
             "radiated": state.radiated, "injected": state.injected}
 
 
+def _same(key, other):
+    """Cache keys (state, step, t) equal: the same state object at the same step and time."""
+    return key is not None and key[0] is other[0] and key[1:] == other[1:]
+
+
 class Integrator:
     """KDK leapfrog driving one hydro scheme; the geometry at the current positions is cached.
 
@@ -91,12 +96,14 @@ class Integrator:
         self.dt_min = float(dt_min)
         self.dt_max = float(dt_max)
         self._geo = None
+        # what the cached geometry and auxiliary fields belong to: the state object itself (held, and compared by
+        # identity, so a new state cannot pass for an old one that happened to have the same id) and its (step, t)
         self._geo_key = None
         self._aux_key = None
 
     def geometry(self, state):
-        key = (id(state), state.step, state.t)
-        if self._geo is None or self._geo_key != key:
+        key = (state, state.step, state.t)
+        if self._geo is None or not _same(self._geo_key, key):
             self._geo = self.scheme.geometry(state.x, state.m, state.box)
             self._geo_key = key
         return self._geo
@@ -110,12 +117,12 @@ class Integrator:
         """The geometry at the state's positions and the scheme's per-particle fields evolved to the state's
         time, once per step (before the time step is chosen, so the signal speeds see the current switches)."""
         geo = self.geometry(state)
-        if self._aux_key != (id(state), state.step, state.t):
+        if not _same(self._aux_key, (state, state.step, state.t)):
             for name, initial in self.scheme.auxiliary_fields().items():  # fields a new state does not hold yet
                 if name not in state.aux:
                     state.aux[name] = np.full(len(state.m), float(initial))
             self.scheme.update_auxiliary(geo, state.u, state.v, state.aux, state.dt_previous)
-            self._aux_key = (id(state), state.step, state.t)
+            self._aux_key = (state, state.step, state.t)
         return geo
 
     def timestep(self, state):
@@ -167,7 +174,7 @@ class Integrator:
         state.t = state.t + dt if t_new is None else float(t_new)
         state.dt_previous = float(dt)
         state.step += 1
-        self._geo, self._geo_key = geo2, (id(state), state.step, state.t)
+        self._geo, self._geo_key = geo2, (state, state.step, state.t)
         bad = ~(np.isfinite(state.u).all() and np.isfinite(state.v).all())
         if bad:
             raise FloatingPointError(f"NaN or inf in the particle state after step {state.step} (t = {state.t:.6g})")

@@ -10,6 +10,7 @@ import hashlib
 import os
 import pathlib
 import platform
+import tempfile
 import time
 from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
@@ -27,6 +28,8 @@ from .estimators.dtfe import dtfe_density, dtfe_field
 from .estimators.grids import dtfe_grid
 from .estimators.sph import sph_density, sph_gather_density
 from .integrator import Integrator
+from .parallel import check
+from .parallel.comm import SerialComm
 from .schemes import SCHEMES
 from .units import GAMMA_ATOMIC, UnitSystem
 
@@ -103,9 +106,16 @@ def _dtfe_and_vph_steps():
             find_structures(state.x, state.m, rho / rho.mean(), state.box, threshold=1.5)
 
 
+def _kinetic_and_distributed():
+    """The kinetic updates, then the kernels of the distributed decomposition, halos and reductions (on one rank)."""
+    compile_kinetic()
+    with tempfile.TemporaryDirectory() as out:
+        check.run(600, out, SerialComm())
+
+
 #: Workloads, stage by stage; the workloads of a stage run in processes of their own at the same time and
 #: compile disjoint sets of kernels (a later stage loads what an earlier one compiled from the cache).
-STAGES = ((_dtfe_estimators, _sph_and_cooling), (compile_kinetic, _dtfe_and_vph_steps))
+STAGES = ((_dtfe_estimators, _sph_and_cooling), (_kinetic_and_distributed, _dtfe_and_vph_steps))
 
 
 def _run(workload):

@@ -144,12 +144,9 @@ def peak_memory(n, dim):
     what the state and the geometry hold between steps, and the peak during the step above that."""
     if not os.path.exists("/proc/self/clear_refs"):
         return {"peak memory": "not measurable here (needs Linux /proc)"}
-    for attempt in range(2):  # one retry: the probe has failed intermittently on a fresh install (cause not found)
-        out = subprocess.run([sys.executable, "-c", _MEMORY_PROBE, str(n), str(dim)], capture_output=True, text=True)
-        if out.returncode == 0:
-            break
-    else:
-        raise RuntimeError(f"the memory probe failed twice (exit {out.returncode}):\n{out.stderr[-3000:]}")
+    out = subprocess.run([sys.executable, "-c", _MEMORY_PROBE, str(n), str(dim)], capture_output=True, text=True)
+    if out.returncode != 0:
+        raise RuntimeError(f"the memory probe failed (exit {out.returncode}):\n{out.stderr[-3000:]}")
     r = json.loads(out.stdout.strip().splitlines()[-1])
     return {"peak RSS during the step [MiB]": round(r["peak_kib"] / 1024, 1),
             "state + geometry held between steps [bytes/particle]": round(1024 * (r["before_kib"] - r["base_kib"]) / n),
