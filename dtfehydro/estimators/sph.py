@@ -119,7 +119,7 @@ def hk89_sums(dist, idx, h, m, dim):
     """HK89 densities 0.5 (sum_j m_j W(r_ij, h_i) + sum_j m_j W(r_ij, h_j)) (N,) from the k-NN lists: distances
     and indices (N, n) of the n inner neighbours of every particle (i first), h (N,), masses (N,). An index
     < 0 (a particle that a rank of a distributed run does not hold) adds to no sum."""
-    on_i, on_j = _pair_weights(dist, idx, h, m, dim)        # m_j W(r_ij, h_i) and m_i W(r_ij, h_i), (N, n)
+    on_i, on_j = pair_weights(dist, idx, h, m, m, dim)        # m_j W(r_ij, h_i) and m_i W(r_ij, h_i), (N, n)
     gather = on_i.sum(axis=1)
     flat = idx.ravel()
     held = flat >= 0
@@ -128,9 +128,10 @@ def hk89_sums(dist, idx, h, m, dim):
 
 
 @njit(cache=True, parallel=True)
-def _pair_weights(dist, idx, h, m, dim):
-    """m_j W(r_ij, h_i) and m_i W(r_ij, h_i) for every k-NN entry (the same products as the numpy
-    ``m4_kernel(dist, h[:, None]) * m[idx]``, bitwise), parallel over rows."""
+def pair_weights(dist, idx, h, m, m_row, dim):
+    """m_j W(r_ij, h_i) and m_i W(r_ij, h_i) for every k-NN entry of rows i (m: masses of the indexed particles,
+    m_row: of the rows; the same products as the numpy ``m4_kernel(dist, h[:, None]) * m[idx]``, bitwise),
+    parallel over rows."""
     n, k = dist.shape
     on_i = np.empty((n, k))
     on_j = np.empty((n, k))
@@ -138,7 +139,7 @@ def _pair_weights(dist, idx, h, m, dim):
         for t in range(k):
             w = m4_w(dist[i, t], h[i], dim)
             on_i[i, t] = w * m[idx[i, t]]
-            on_j[i, t] = w * m[i]
+            on_j[i, t] = w * m_row[i]
     return on_i, on_j
 
 
@@ -166,7 +167,7 @@ def sph_gather_density(positions, masses, box=None, n_neighbours=None):
     support = dist[:, n - 1]
     _check_support(support, box)
     h = 0.5 * support
-    return _pair_weights(dist, idx, h, m, dim)[0].sum(axis=1), h
+    return pair_weights(dist, idx, h, m, m, dim)[0].sum(axis=1), h
 
 
 def _check_support(support, box):

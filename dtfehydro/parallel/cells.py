@@ -31,6 +31,28 @@ def _code(c, g):
     return code
 
 
+@njit(cache=True, inline="always")
+def _box_size(lo, hi, s):
+    """Number of cells of box s of [lo, hi] (inclusive)."""
+    total = 1
+    for k in range(lo.shape[1]):
+        total *= max(hi[s, k] - lo[s, k] + 1, 0)
+    return total
+
+
+@njit(cache=True, inline="always")
+def _cell_of_box(lo, hi, s, t, g, wrap, c):
+    """Coordinates (into c) of the t-th cell of box s of [lo, hi], the first axis fastest (wrapped into the grid
+    of g cells per axis if wrap)."""
+    r = t
+    for k in range(lo.shape[1]):
+        span = hi[s, k] - lo[s, k] + 1
+        c[k] = lo[s, k] + r % span
+        if wrap:
+            c[k] %= g
+        r //= span
+
+
 @njit(cache=True)
 def _box_codes(lo, hi, g, wrap, count_only, out):
     """Codes of the cells in the boxes [lo, hi] (inclusive, (M, D)), box after box; their number."""
@@ -38,17 +60,8 @@ def _box_codes(lo, hi, g, wrap, count_only, out):
     c = np.empty(d, dtype=np.int64)
     n = 0
     for s in range(m):
-        total = 1
-        for k in range(d):
-            total *= max(hi[s, k] - lo[s, k] + 1, 0)
-        for t in range(total):
-            r = t
-            for k in range(d):
-                span = hi[s, k] - lo[s, k] + 1
-                c[k] = lo[s, k] + r % span
-                if wrap:
-                    c[k] %= g
-                r //= span
+        for t in range(_box_size(lo, hi, s)):
+            _cell_of_box(lo, hi, s, t, g, wrap, c)
             if not count_only:
                 out[n] = _code(c, g)
             n += 1
@@ -62,17 +75,8 @@ def _covered(lo, hi, g, wrap, codes):
     ok = np.ones(m, dtype=np.bool_)
     c = np.empty(d, dtype=np.int64)
     for s in range(m):
-        total = 1
-        for k in range(d):
-            total *= max(hi[s, k] - lo[s, k] + 1, 0)
-        for t in range(total):
-            r = t
-            for k in range(d):
-                span = hi[s, k] - lo[s, k] + 1
-                c[k] = lo[s, k] + r % span
-                if wrap:
-                    c[k] %= g
-                r //= span
+        for t in range(_box_size(lo, hi, s)):
+            _cell_of_box(lo, hi, s, t, g, wrap, c)
             code = _code(c, g)
             j = np.searchsorted(codes, code)
             if code < 0 or j == codes.shape[0] or codes[j] != code:

@@ -14,10 +14,10 @@ adds them in increasing i, the order of the serial ``np.bincount``.
 import math
 
 import numpy as np
-from numba import njit, prange
 
-from ..estimators.kernels import m4_w, neighbour_number
+from ..estimators.kernels import neighbour_number
 from ..estimators.neighbours import knn
+from ..estimators.sph import pair_weights
 from ..validation import check_positions
 from .cells import Region, halo_level
 from .decomposition import check_rank_count
@@ -25,20 +25,6 @@ from .halo import Halo
 from .keys import cell_coords
 
 _UNIT_BALL = {1: 2.0, 2: math.pi, 3: 4.0 * math.pi / 3.0}
-
-
-@njit(cache=True, parallel=True)
-def _row_weights(dist, idx, h, m_held, m_row, dim):
-    """m_j W(r_ij, h_i) and m_i W(r_ij, h_i) of rows i (the serial products, bitwise)."""
-    n, k = dist.shape
-    on_i = np.empty((n, k))
-    on_j = np.empty((n, k))
-    for i in prange(n):
-        for t in range(k):
-            w = m4_w(dist[i, t], h[i], dim)
-            on_i[i, t] = w * m_held[idx[i, t]]
-            on_j[i, t] = w * m_row[i]
-    return on_i, on_j
 
 
 def _certified_neighbours(halo, region, rows_ids, k, comm):
@@ -97,7 +83,7 @@ def distributed_sph_density(particles, box, dec, comm, n_neighbours=None):
     comm.raise_together(support_error(support, b))
     h = 0.5 * support
     m = np.asarray(particles["masses"], dtype=np.float64)
-    on_i, on_j = _row_weights(dist[:, :nn], idx[:, :nn], h, halo.held["masses"], m, d)
+    on_i, on_j = pair_weights(dist[:, :nn], idx[:, :nn], h, halo.held["masses"], m, d)
     gather = on_i.sum(axis=1)
     nbr = idx[:, :nn].ravel()
     sent = {"target": halo.held["ids"][nbr], "source": np.repeat(ids, nn), "value": on_j.ravel()}

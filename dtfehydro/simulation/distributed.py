@@ -11,7 +11,6 @@ the checkpoints) are taken together.
 import logging
 import os
 import signal
-import time
 
 import numpy as np
 
@@ -107,14 +106,8 @@ class DistributedSimulation(Simulation):
         bar.close()
 
     # ------------------------------------------------------------------ decisions taken together
-    def _scheduled_checkpoint(self, wall_ckpt):
-        hours = self.comm.bcast((time.perf_counter() - wall_ckpt) / 3600.0)
-        if self.restarts["enable"] and (self.state.t >= self.schedule.next_checkpoint
-                                        or hours >= self.restarts["delta_hours"]):
-            self.schedule.checkpoint_written(self.state.t)
-            self.write_checkpoint("scheduled")
-            return time.perf_counter()
-        return wall_ckpt
+    def _hours_since(self, wall):
+        return self.comm.bcast(super()._hours_since(wall))  # rank 0's clock decides for all
 
     def _stop_if_signalled(self):
         signum = int(self.comm.max(np.int64(self._signal or 0)))

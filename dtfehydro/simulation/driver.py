@@ -179,9 +179,13 @@ class Simulation:
             self.write_output()
         return dt
 
+    def _hours_since(self, wall):
+        """Wall-clock hours since ``wall`` (perf_counter seconds)."""
+        return (time.perf_counter() - wall) / 3600.0
+
     def _scheduled_checkpoint(self, wall_ckpt):
         """Checkpoint when the simulation time or the wall clock says so; returns the wall time of the last one."""
-        hours = (time.perf_counter() - wall_ckpt) / 3600.0
+        hours = self._hours_since(wall_ckpt)
         if self.restarts["enable"] and (self.state.t >= self.schedule.next_checkpoint
                                         or hours >= self.restarts["delta_hours"]):
             self.schedule.checkpoint_written(self.state.t)
