@@ -2,8 +2,8 @@
 
 A fresh install has an empty numba cache, so the first run of each code path compiles its kernels one after the
 other on one core (about 2 minutes in all, on this project's 2-core reference machine). :func:`compile_kernels` instead runs small workloads that call the
-kernels with the argument types of real runs, split into groups that compile disjoint sets of kernels, one
-process per group; numba's on-disk cache (``cache=True``) then serves every later process. The results of the
+kernels with the argument types of real runs, in chains of workloads, one process per chain; numba's on-disk
+cache (``cache=True``) then serves every later process. The results of the
 workloads are discarded: compiling is all they are for.
 """
 import hashlib
@@ -99,29 +99,38 @@ def _dtfe_and_vph_steps():
                        regularisation=0.1), dim)
     conduction = ThermalConduction(2.5e3, 1e9, 5.0 / 3.0, 1.27, UnitSystem())
     for state in _flows():
-        for name in ("dtfe", "sph"):
-            _steps(_scheme(name), state.x.shape[1], nsteps=1, conduction=conduction)
+        for scheme in (_scheme("dtfe", retriangulation="rebuild"), _scheme("sph")):  # the kinetic kernels: _kinetic
+            _steps(scheme, state.x.shape[1], nsteps=1, conduction=conduction)
         if state.x.shape[1] > 1:
             rho = dtfe_density(state.x, state.m, state.box)
             find_structures(state.x, state.m, rho / rho.mean(), state.box, threshold=1.5)
 
 
-def _kinetic_and_distributed():
-    """The kinetic updates, then the kernels of the distributed decomposition, halos and reductions (on one rank)."""
+def _kinetic():
+    """The kinetic updates of the 3D periodic tessellation."""
     compile_kinetic()
+
+
+def _distributed():
+    """The kernels of the distributed decomposition, halos and reductions (on one rank)."""
     with tempfile.TemporaryDirectory() as out:
         check.run(600, out, SerialComm())
 
 
-#: Workloads, stage by stage; the workloads of a stage run in processes of their own at the same time and
-#: compile disjoint sets of kernels (a later stage loads what an earlier one compiled from the cache).
-STAGES = ((_dtfe_estimators, _sph_and_cooling), (_kinetic_and_distributed, _dtfe_and_vph_steps))
+#: Chains of workloads: each chain runs in a process of its own, its workloads one after the other, the chains at
+#: the same time. A workload loads from numba's cache what an earlier one of either chain compiled, so the heavy
+#: shared kernels (the triangulation, the SPH neighbours) come first, and the two chains take about equally long
+#: (about 75 s each from an empty cache on the reference machine).
+CHAINS = ((_dtfe_estimators, _kinetic), (_sph_and_cooling, _dtfe_and_vph_steps, _distributed))
 
 
-def _run(workload):
-    t0 = time.perf_counter()
-    workload()
-    return workload.__name__.strip("_"), time.perf_counter() - t0
+def _run(chain):
+    done = []
+    for workload in chain:
+        t0 = time.perf_counter()
+        workload()
+        done.append((workload.__name__.strip("_"), time.perf_counter() - t0))
+    return done
 
 
 _PACKAGE = pathlib.Path(__file__).resolve().parent
@@ -150,25 +159,25 @@ def cache_is_current():
 
 
 def compile_kernels(jobs=None, progress=None):
-    """Compile the kernels of the :data:`STAGES` workloads into numba's cache, ``jobs`` processes at a time.
+    """Compile the kernels of the :data:`CHAINS` of workloads into numba's cache, ``jobs`` processes at a time.
 
     Parameters
     ----------
     jobs : int, optional
-        Worker processes (default: the number of CPUs, at most the workloads of a stage).
+        Worker processes (default: the number of CPUs, at most the number of chains).
     progress : callable, optional
-        Called as ``progress(workload, seconds)`` when a workload is done.
+        Called as ``progress(workload, seconds)`` when a chain is done, for each of its workloads.
 
     Returns
     -------
     dict
         Seconds per workload.
     """
-    jobs = max(1, min(jobs or os.cpu_count() or 1, max(len(stage) for stage in STAGES)))
+    jobs = max(1, min(jobs or os.cpu_count() or 1, len(CHAINS)))
     done = {}
     with ProcessPoolExecutor(jobs, mp_context=get_context("spawn")) as pool:
-        for stage in STAGES:
-            for name, seconds in pool.map(_run, stage):
+        for chain in pool.map(_run, CHAINS):
+            for name, seconds in chain:
                 done[name] = seconds
                 if progress is not None:
                     progress(name, seconds)

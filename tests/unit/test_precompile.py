@@ -6,7 +6,7 @@ from dtfehydro.cli import main
 def test_stamp_written_after_a_complete_compilation(tmp_path, monkeypatch):
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
     assert not precompile.cache_is_current()  # an empty cache directory
-    monkeypatch.setattr(precompile, "STAGES", ((precompile._flows,),))  # a cheap workload, same machinery
+    monkeypatch.setattr(precompile, "CHAINS", ((precompile._flows,),))  # a cheap workload, same machinery
     assert set(precompile.compile_kernels(jobs=1)) == {"flows"}
     assert precompile.cache_is_current()
     assert main(["compile"]) == 0  # nothing left to do

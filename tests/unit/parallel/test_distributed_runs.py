@@ -14,6 +14,7 @@ import h5py
 import numpy as np
 import pytest
 
+import dtfehydro
 from dtfehydro.io import checkpoint as ckpt
 from dtfehydro.io.snapshot import read_snapshot
 
@@ -22,6 +23,11 @@ MPIEXEC = shutil.which("mpiexec", path=os.path.dirname(sys.executable)) or shuti
 pytestmark = pytest.mark.skipif(MPIEXEC is None, reason="no mpiexec (pip install mpich)")
 TIMEOUT = 300  # s; a run here takes 2-3 s with warm numba caches
 CLI = [sys.executable, "-m", "dtfehydro.cli"]
+#: The runs start in their own directories, so they are pointed at the package under test (and its numba cache),
+#: not at another installed copy; one numba thread per rank, two ranks on two cores.
+ENV = dict(os.environ, NUMBA_NUM_THREADS="1",
+           PYTHONPATH=os.pathsep.join(filter(None, [os.path.dirname(os.path.dirname(dtfehydro.__file__)),
+                                                    os.environ.get("PYTHONPATH")])))
 CONFIG = """MetaData:
   run_name: ranks
 TimeIntegration:
@@ -45,8 +51,7 @@ def _run(tmp_path, args, ranks=1, scheme="dtfe", timeout=TIMEOUT):
     config = tmp_path / f"{scheme}.yaml"
     config.write_text(CONFIG.format(scheme=scheme))
     cmd = ([MPIEXEC, "-n", str(ranks)] if ranks > 1 else []) + CLI + [a.replace("CONFIG", str(config)) for a in args]
-    env = dict(os.environ, NUMBA_NUM_THREADS="1")
-    res = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, env=env, cwd=tmp_path)
+    res = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, env=ENV, cwd=tmp_path)
     assert res.returncode == 0, res.stdout + res.stderr
     return res
 
@@ -115,10 +120,9 @@ def _rank_pids(mpiexec_pid):
 def test_a_killed_rank_stops_the_run_and_leaves_a_valid_checkpoint(tmp_path):
     config = tmp_path / "dtfe.yaml"
     config.write_text(CONFIG.format(scheme="dtfe"))
-    env = dict(os.environ, NUMBA_NUM_THREADS="1")
     cmd = [MPIEXEC, "-n", "2"] + CLI + ["run", str(config), "--output-dir", "run", "-P", "TimeIntegration:time_end:1",
                                         "-P", "Restarts:delta_time:0.004"]
-    proc = subprocess.Popen(cmd, cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(cmd, cwd=tmp_path, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     restart = tmp_path / "run" / "restart"
     deadline = time.monotonic() + TIMEOUT
     while not (restart.is_dir() and len(ckpt.checkpoint_files(restart)) >= 2):
@@ -139,7 +143,7 @@ def test_a_checkpoint_of_another_code_version_is_refused(tmp_path):
     with h5py.File(path.replace(".0.hdf5", ".1.hdf5"), "r+") as f:
         f["Checkpoint"].attrs["code_version"] = "0.0.1"
     res = subprocess.run(CLI + ["restart", path, "--until", "0.01"], capture_output=True, text=True, timeout=TIMEOUT,
-                         cwd=tmp_path)
+                         env=ENV, cwd=tmp_path)
     assert res.returncode == 2
     errors = [line for line in res.stderr.splitlines() if line.startswith("dtfehydro: error: ")]
     assert len(errors) == 1 and "written by dtfehydro 0.0.1, this is" in errors[0], res.stderr
