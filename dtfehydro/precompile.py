@@ -57,12 +57,17 @@ def _flows():
     return [random_flow(_N[dim], dim, seed=10 + dim) for dim in (1, 2, 3)]
 
 
-def _dtfe_estimators():
-    """Tessellations (open and periodic), DTFE densities, the Eq. 5 field and fields on grids."""
+def _dtfe_densities():
+    """Tessellations (open and periodic) and DTFE densities."""
+    for state in _flows():
+        dtfe_density(state.x, state.m, None)
+        dtfe_density(state.x, state.m, state.box)
+
+
+def _dtfe_fields():
+    """The Eq. 5 field at points and fields on grids (point location in the tessellation)."""
     for state in _flows():
         x, m, box = state.x, state.m, state.box
-        dtfe_density(x, m, None)
-        dtfe_density(x, m, box)
         dtfe_field(x, m, x[:5] * 0.99, box)
         if state.x.shape[1] > 1:
             dtfe_grid(x, m, box, 8, velocities=state.v,
@@ -121,7 +126,7 @@ def _distributed():
 #: the same time. A workload loads from numba's cache what an earlier one of either chain compiled, so the heavy
 #: shared kernels (the triangulation, the SPH neighbours) come first, and the two chains take about equally long
 #: (about 75 s each from an empty cache on the reference machine).
-CHAINS = ((_dtfe_estimators, _kinetic), (_sph_and_cooling, _dtfe_and_vph_steps, _distributed))
+CHAINS = ((_dtfe_densities, _kinetic), (_sph_and_cooling, _dtfe_fields, _dtfe_and_vph_steps, _distributed))
 
 
 def _run(chain):

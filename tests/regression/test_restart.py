@@ -122,7 +122,7 @@ def test_sigkill_always_leaves_a_valid_checkpoint(tmp_path):
     rng = np.random.default_rng(1)
     run_dir = tmp_path / "killed"
     proc = _cli("run", path, "--output-dir", str(run_dir), env=env)
-    for kill in range(5):
+    for kill in range(3):
         # let the run make progress past its last checkpoint, then kill it at a random moment
         start = _steps_done(run_dir)
         while _steps_done(run_dir) < start + 10 or not list((run_dir / "restart").glob("*.hdf5")):

@@ -18,7 +18,19 @@ COMMANDS = ["run", "restart", "sod-compare", "density", "compare", "ics", "ics s
 
 
 def _cli(*args):
+    """The command in a process of its own: its real exit code and output (bad input, tracebacks)."""
     return subprocess.run([sys.executable, "-m", "dtfehydro.cli", *args], capture_output=True, text=True)
+
+
+@pytest.fixture
+def cli(capsys):
+    """cli(*args): the command through ``main`` in this process (kernels already loaded), as a CompletedProcess."""
+    def run(*args):
+        capsys.readouterr()  # what earlier calls printed
+        code = main(list(args))
+        out = capsys.readouterr()
+        return subprocess.CompletedProcess(args, code, out.out, out.err)
+    return run
 
 
 def _write(tmp_path, cfg):
@@ -98,7 +110,7 @@ def test_bad_particle_files_exit_2(tmp_path):
     assert out.returncode == 2 and "junk.hdf5" in out.stderr and "Traceback" not in out.stderr
 
 
-def test_run_density_and_sod_compare(tmp_path):
+def test_run_density_and_sod_compare(tmp_path, cli):
     """A tiny Sod run through the CLI, its outputs, then density and sod-compare on the result."""
     cfg = _write(tmp_path, {**BASE, "TimeIntegration": {"time_end": 0.02}})
     run_dir = tmp_path / "run"
@@ -109,23 +121,23 @@ def test_run_density_and_sod_compare(tmp_path):
     assert yaml.safe_load((run_dir / "used_parameters.yml").read_text())["Hydro"]["scheme"] == "dtfe"
     snap = read_snapshot(run_dir / "snapshot_0002.hdf5")
     assert snap.time == 0.02 and snap.smoothing_length is not None
-    out = _cli("sod-compare", str(run_dir), "--json")
+    out = cli("sod-compare", str(run_dir), "--json")
     assert out.returncode == 0, out.stderr
     res = json.loads(out.stdout)
     assert res["runs"][0]["l1"]["density"] < 0.05 and (run_dir / "sod_compare.png").stat().st_size > 0
-    out = _cli("density", str(run_dir / "snapshot_0002.hdf5"), "--method", "both", "-o", str(tmp_path / "d.hdf5"))
+    out = cli("density", str(run_dir / "snapshot_0002.hdf5"), "--method", "both", "-o", str(tmp_path / "d.hdf5"))
     assert out.returncode == 0, out.stderr
     d = read_snapshot(tmp_path / "d.hdf5")
     assert {"DTFEDensity", "SPHDensity"} <= set(d.extra) and np.all(d.smoothing_length > 0)
 
 
-def test_dry_run(tmp_path):
-    out = _cli("run", _write(tmp_path, BASE), "--dry-run", "--output-dir", str(tmp_path / "x"))
+def test_dry_run(tmp_path, cli):
+    out = cli("run", _write(tmp_path, BASE), "--dry-run", "--output-dir", str(tmp_path / "x"))
     assert out.returncode == 0 and "valid" in out.stdout and not (tmp_path / "x").exists()
 
 
-def test_thermo_equilibrium_json(tmp_path):
-    out = _cli("thermo", "equilibrium", "--model", "ki02", "--json", "--out", str(tmp_path / "eq.png"))
+def test_thermo_equilibrium_json(tmp_path, cli):
+    out = cli("thermo", "equilibrium", "--model", "ki02", "--json", "--out", str(tmp_path / "eq.png"))
     assert out.returncode == 0, out.stderr
     res = json.loads(out.stdout)
     assert set(res) == {"n_H", "T_eq", "P_eq_over_k", "P_min_over_k", "P_max_over_k", "unstable_n_H", "two_phase"}
@@ -135,19 +147,19 @@ def test_thermo_equilibrium_json(tmp_path):
     assert res["n_H"][0] == 0.01 and abs(res["n_H"][-1] - 1e4) < 1e-6 and (tmp_path / "eq.png").exists()
 
 
-def test_ics_synthetic_and_compare_text(tmp_path):
+def test_ics_synthetic_and_compare_text(tmp_path, cli):
     """`ics synthetic` then `compare`: readable sector and truth tables; a snapshot without truth works too."""
     snap = tmp_path / "synth.hdf5"
-    out = _cli("ics", "synthetic", "--n", "3000", "--dim", "3", "-o", str(snap))
+    out = cli("ics", "synthetic", "--n", "3000", "--dim", "3", "-o", str(snap))
     assert out.returncode == 0, out.stderr
-    out = _cli("compare", str(snap), "--out", str(tmp_path / "c"), "--npix", "48")
+    out = cli("compare", str(snap), "--out", str(tmp_path / "c"), "--npix", "48")
     assert out.returncode == 0, out.stderr
     assert "4: high density" in out.stdout and "filament" in out.stdout and "closer" in out.stdout
     for name in ("fig1_density_maps.png", "fig2_sectors.png", "sectors.json", "sectors.csv", "truth.csv"):
         assert (tmp_path / "c" / name).exists(), name
     plain = tmp_path / "plain.hdf5"
     write_snapshot(plain, positions=np.random.default_rng(0).random((2000, 3)), masses=1.0, box=1.0)
-    out = _cli("compare", str(plain), "--out", str(tmp_path / "p"), "--npix", "32")
+    out = cli("compare", str(plain), "--out", str(tmp_path / "p"), "--npix", "32")
     assert out.returncode == 0 and "1: low density" in out.stdout and "closer" not in out.stdout, out.stderr
 
 

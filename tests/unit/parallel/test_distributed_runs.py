@@ -67,23 +67,23 @@ def _assert_same(a, b):
         assert np.array_equal(x, y)
 
 
-@pytest.mark.parametrize("scheme", ["dtfe", "sph"])
-def test_two_ranks_give_the_serial_run_bitwise(tmp_path, scheme):
-    _run(tmp_path, ["run", "CONFIG", "--output-dir", "one"], 1, scheme)
-    _run(tmp_path, ["run", "CONFIG", "--output-dir", "two"], 2, scheme)
-    _assert_same(tmp_path / "one" / "snapshot_0001.hdf5", tmp_path / "two" / "snapshot_0001.0.hdf5")
-    assert (tmp_path / "one" / "statistics.txt").read_text() == (tmp_path / "two" / "statistics.txt").read_text()
-    steps = [[line.split()[:4] for line in (tmp_path / d / "timesteps.txt").read_text().splitlines()]
-             for d in ("one", "two")]
-    assert steps[0] == steps[1] and len(steps[0]) > 3  # dt and the number of simplices or pairs, step by step
+def _assert_same_run(one, two, snapshot="snapshot_0001"):
+    """Final particles, statistics, and dt and simplex (or pair) counts step by step, of a 1- and a 2-rank run."""
+    _assert_same(one / f"{snapshot}.hdf5", two / f"{snapshot}.0.hdf5")
+    assert (one / "statistics.txt").read_text() == (two / "statistics.txt").read_text()
+    steps = [[line.split()[:4] for line in (d / "timesteps.txt").read_text().splitlines()] for d in (one, two)]
+    assert steps[0] == steps[1] and len(steps[0]) > 3
 
 
-def test_checkpoints_restart_on_the_other_rank_count(tmp_path):
-    half = ["-P", "TimeIntegration:time_end:0.01"]
-    _run(tmp_path, ["run", "CONFIG", "--output-dir", "one"] + half, 1)
-    _run(tmp_path, ["run", "CONFIG", "--output-dir", "two"] + half, 2)
-    one, = ckpt.checkpoint_files(tmp_path / "one" / "restart")
-    two, = ckpt.checkpoint_files(tmp_path / "two" / "restart")
+def test_dtfe_on_two_ranks_is_the_serial_run_and_restarts_on_the_other_rank_count(tmp_path):
+    """1 and 2 ranks to t = 0.02 with a checkpoint past t = 0.01: the runs are bitwise equal, so are the two
+    mid-run checkpoints; the 1-rank checkpoint continued on 2 ranks and the 2-rank one on 1 rank both end bitwise on the
+    uninterrupted run; a checkpoint file of another code version is refused (exit 2, one line)."""
+    mid = ["-P", "Restarts:delta_time:0.01", "-P", "Restarts:keep:5"]
+    _run(tmp_path, ["run", "CONFIG", "--output-dir", "one"] + mid, 1)
+    _run(tmp_path, ["run", "CONFIG", "--output-dir", "two"] + mid, 2)
+    _assert_same_run(tmp_path / "one", tmp_path / "two")
+    (_, one), (_, two) = (ckpt.checkpoint_files(tmp_path / d / "restart") for d in ("one", "two"))  # mid-run, final
     assert two.endswith(".0.hdf5") and os.path.exists(two.replace(".0.hdf5", ".1.hdf5"))
     (s1, i1), (s2, i2) = ckpt.read_checkpoint(one), ckpt.read_checkpoint(two)
     for name in ("ids", "positions", "velocities", "internal_energy"):
@@ -91,7 +91,22 @@ def test_checkpoints_restart_on_the_other_rank_count(tmp_path):
     assert {k: i1[k] for k in ("step", "time", "dt_previous")} == {k: i2[k] for k in ("step", "time", "dt_previous")}
     _run(tmp_path, ["restart", one, "--until", "0.02", "--output-dir", "one_on_two"], 2)
     _run(tmp_path, ["restart", two, "--until", "0.02", "--output-dir", "two_on_one"], 1)
-    _assert_same(tmp_path / "one_on_two" / "snapshot_0002.0.hdf5", tmp_path / "two_on_one" / "snapshot_0002.hdf5")
+    _assert_same(tmp_path / "one_on_two" / "snapshot_0001.0.hdf5", tmp_path / "two_on_one" / "snapshot_0001.hdf5")
+    _assert_same(tmp_path / "one" / "snapshot_0001.hdf5", tmp_path / "two_on_one" / "snapshot_0001.hdf5")
+
+    with h5py.File(two.replace(".0.hdf5", ".1.hdf5"), "r+") as f:
+        f["Checkpoint"].attrs["code_version"] = "0.0.1"
+    res = subprocess.run(CLI + ["restart", two, "--until", "0.02"], capture_output=True, text=True, timeout=TIMEOUT,
+                         env=ENV, cwd=tmp_path)
+    assert res.returncode == 2
+    errors = [line for line in res.stderr.splitlines() if line.startswith("dtfehydro: error: ")]
+    assert len(errors) == 1 and "written by dtfehydro 0.0.1, this is" in errors[0], res.stderr
+
+
+def test_sph_on_two_ranks_is_the_serial_run(tmp_path):
+    _run(tmp_path, ["run", "CONFIG", "--output-dir", "one"], 1, "sph")
+    _run(tmp_path, ["run", "CONFIG", "--output-dir", "two"], 2, "sph")
+    _assert_same_run(tmp_path / "one", tmp_path / "two")
 
 
 def _parent(pid):
@@ -135,15 +150,3 @@ def test_a_killed_rank_stops_the_run_and_leaves_a_valid_checkpoint(tmp_path):
     path, problems = ckpt.latest_valid(restart)
     snap, info = ckpt.read_checkpoint(path)
     assert len(snap) == 3000 and info["step"] >= 1
-
-
-def test_a_checkpoint_of_another_code_version_is_refused(tmp_path):
-    _run(tmp_path, ["run", "CONFIG", "--output-dir", "two", "-P", "TimeIntegration:time_end:0.004"], 2)
-    path, = ckpt.checkpoint_files(tmp_path / "two" / "restart")
-    with h5py.File(path.replace(".0.hdf5", ".1.hdf5"), "r+") as f:
-        f["Checkpoint"].attrs["code_version"] = "0.0.1"
-    res = subprocess.run(CLI + ["restart", path, "--until", "0.01"], capture_output=True, text=True, timeout=TIMEOUT,
-                         env=ENV, cwd=tmp_path)
-    assert res.returncode == 2
-    errors = [line for line in res.stderr.splitlines() if line.startswith("dtfehydro: error: ")]
-    assert len(errors) == 1 and "written by dtfehydro 0.0.1, this is" in errors[0], res.stderr
