@@ -98,8 +98,8 @@ def _dtfe_and_vph_steps():
     for dim in (1, 2, 3):
         for options in _DTFE_OPTIONS:
             _steps(_scheme("dtfe", retriangulation="rebuild", **options), dim)
-    for dim in (2, 3):
         _steps(_scheme("vph", retriangulation="rebuild"), dim)
+    for dim in (2, 3):
         _steps(_scheme("vph", retriangulation="rebuild", viscosity_switch=False, conduction=0.0,
                        regularisation=0.1), dim)
     conduction = ThermalConduction(2.5e3, 1e9, 5.0 / 3.0, 1.27, UnitSystem())

@@ -292,6 +292,8 @@ class SPHScheme(HydroScheme):
         """The pair geometry of given HK89 densities, smoothing lengths and k-NN lists (N, N_s) (a rank of a
         distributed run gives the lists of its held particles; an entry < 0, a particle it does not hold,
         makes no pair)."""
+        # one array type for the kernels whatever the caller holds (a view, a read-only broadcast): one compilation
+        m, neighbours = np.require(m, np.float64, ("C", "W")), np.require(neighbours, np.int64, "C")
         rows, cols = np.nonzero(_run(_owned_neighbours, neighbours.size, neighbours))
         pair_i, pair_j = rows.astype(np.int64), neighbours[rows, cols].astype(np.int64)
         held = pair_j >= 0

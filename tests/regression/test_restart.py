@@ -121,8 +121,8 @@ def test_sigkill_always_leaves_a_valid_checkpoint(tmp_path):
     env = dict(os.environ, DTFEHYDRO_TEST_WRITE_DELAY="0.1")
     rng = np.random.default_rng(1)
     run_dir = tmp_path / "killed"
-    proc = _cli("run", path, "--output-dir", str(run_dir), env=env)
     for kill in range(3):
+        proc = _cli("run", path, "--output-dir", str(run_dir), *(["--restart"] if kill else []), env=env)
         # let the run make progress past its last checkpoint, then kill it at a random moment
         start = _steps_done(run_dir)
         while _steps_done(run_dir) < start + 10 or not list((run_dir / "restart").glob("*.hdf5")):
@@ -131,11 +131,8 @@ def test_sigkill_always_leaves_a_valid_checkpoint(tmp_path):
         time.sleep(float(rng.uniform(0.0, 0.2)))
         proc.send_signal(signal.SIGKILL)
         proc.wait()
-        ck, _ = ckpt.latest_valid(run_dir / "restart")  # raises if no checkpoint is valid
-        proc = _cli("run", path, "--output-dir", str(run_dir), "--restart", env=env)
+        ckpt.latest_valid(run_dir / "restart")  # raises if no checkpoint is valid
     # a kill that certainly lands inside a checkpoint write: the hook holds the write for 30 s
-    proc.kill()
-    proc.wait()
     before, _ = ckpt.latest_valid(run_dir / "restart")
     proc = _cli("run", path, "--output-dir", str(run_dir), "--restart",
                 env=dict(os.environ, DTFEHYDRO_TEST_WRITE_DELAY="30"))
