@@ -134,6 +134,8 @@ def test_sigkill_always_leaves_a_valid_checkpoint(tmp_path):
         ckpt.latest_valid(run_dir / "restart")  # raises if no checkpoint is valid
     # a kill that certainly lands inside a checkpoint write: the hook holds the write for 30 s
     before, _ = ckpt.latest_valid(run_dir / "restart")
+    for stale in (run_dir / "restart").glob("*.tmp"):  # left by a kill above: wait for this run's own write
+        stale.unlink()
     proc = _cli("run", path, "--output-dir", str(run_dir), "--restart",
                 env=dict(os.environ, DTFEHYDRO_TEST_WRITE_DELAY="30"))
     while not list((run_dir / "restart").glob("*.tmp")):
