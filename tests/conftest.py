@@ -1,7 +1,5 @@
 """Shared test helpers, and the session set-up: numba kernels compiled first on every core, then the tests spread
 over the cores (pytest-xdist, ``-n auto`` in pyproject.toml) with one numba thread per worker."""
-import os
-
 import numba
 import numpy as np
 import pytest
@@ -11,9 +9,8 @@ from dtfehydro.precompile import cache_is_current, compile_kernels
 
 
 def pytest_configure(config):
-    if hasattr(config, "workerinput"):  # an xdist worker: the workers share the cores, so do the runs they start
+    if hasattr(config, "workerinput"):  # an xdist worker: the workers share the cores
         numba.set_num_threads(1)
-        os.environ["NUMBA_NUM_THREADS"] = "1"
     elif not cache_is_current():  # the controlling process, before any worker starts
         compile_kernels()
 

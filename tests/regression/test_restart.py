@@ -44,8 +44,9 @@ def _same(a, b):
 
 
 def _cli(*args, env=None):
+    """A run in a process of its own, on one numba thread (the test workers share the cores)."""
     return subprocess.Popen([sys.executable, "-m", "dtfehydro.cli", *args], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, env=env)
+                            stderr=subprocess.PIPE, text=True, env=dict(env or os.environ, NUMBA_NUM_THREADS="1"))
 
 
 def _steps_done(run_dir):
