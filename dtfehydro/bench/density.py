@@ -7,7 +7,7 @@ import numba
 import numpy as np
 from scipy.spatial import Delaunay, cKDTree
 
-from ..estimators.dtfe import contiguous_volumes, dtfe_slice
+from ..estimators.dtfe import contiguous_volumes, dtfe_density, dtfe_slice
 from ..estimators.kernels import neighbour_number
 from ..estimators.sph import smoothing_lengths, sph_density, sph_gather_density
 from ..mesh.ghosts import ghost_images
@@ -30,8 +30,9 @@ def baseline_density(x, box, margin=0.15):
 
 
 def bench_density(n, dim, seed=0, npix=256, repeat=3):
-    """Time every stage of the DTFE and SPH density pipelines and the baseline at n random points, and the SPH
-    density (best of ``repeat``, on 1 and on all numba threads) against the anchors of :func:`sph_anchors`."""
+    """Time every stage of the DTFE and SPH density pipelines at n random points; the whole DTFE pipeline
+    (:func:`dtfe_density`) against the baseline, each the best of ``repeat``; the SPH density (best of ``repeat``,
+    on 1 and on all numba threads) against the anchors of :func:`sph_anchors`."""
     rng = np.random.default_rng(seed)
     box = np.ones(dim)
     x = rng.random((n, dim))
@@ -50,16 +51,17 @@ def bench_density(n, dim, seed=0, npix=256, repeat=3):
         t(f"slice interpolation {npix}x{npix}", dtfe_slice, x, m, box, npix=npix, tess=tess, density=rho)
     t("SPH neighbour search", smoothing_lengths, x, box)
     t("SPH density", sph_density, x, m, box)
-    pipeline = sum(t.stages[k] for k in ("triangulation, bowyer-watson", "volumes W_i", "densities"))
-    base = StageTimer()
-    rho_b = base(BASELINE, baseline_density, x, box)
+    pipeline, rho_p = _best(repeat, dtfe_density, x, m, box)
+    baseline, rho_b = _best(repeat, baseline_density, x, box)
+    assert np.array_equal(rho_p, rho)
     agree = float(np.max(np.abs(rho_b / rho - 1.0)))
     sph = sph_anchors(x, m, box, repeat)
-    stages = {**t.stages, **base.stages, **sph["stages"]}
+    stages = {**t.stages, f"DTFE density pipeline, dtfe_density (best of {repeat})": pipeline,
+              BASELINE: baseline, **sph["stages"]}
     return {"n": n, "dim": dim, "stages": stages, "summary": {**sph["summary"],
         "DTFE density pipeline [s]": round(pipeline, 3),
-        "baseline [s]": round(base.stages[BASELINE], 3),
-        "speed-up vs baseline": round(base.stages[BASELINE] / pipeline, 2),
+        "baseline [s]": round(baseline, 3),
+        "speed-up vs baseline": round(baseline / pipeline, 2),
         "bowyer-watson vs qhull triangulation": round(t.stages["triangulation, qhull backend"]
                                                       / t.stages["triangulation, bowyer-watson"], 2),
         "backends identical": bool(np.array_equal(tess.simplices, tess_q.simplices)

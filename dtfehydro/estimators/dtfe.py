@@ -10,14 +10,14 @@
 import numpy as np
 from scipy.spatial import cKDTree
 
-from ..mesh.simplices import locate_points, simplex_volumes
+from ..mesh.simplices import locate_points
 from ..mesh.tessellation import delaunay
 from ..validation import check_field, check_particles
 
 
 def contiguous_volumes(tess, positions, volumes=None):
     """W_i = sum of the volumes of the simplices that have particle i as a vertex (paper Eq. 3)."""
-    vol = simplex_volumes(tess.vertex_coordinates(positions)) if volumes is None else volumes
+    vol = np.abs(tess.signed_volumes(positions)) if volumes is None else volumes
     return tess.star_sum(vol)
 
 

@@ -21,7 +21,7 @@ from collections import namedtuple
 from fractions import Fraction
 
 import numpy as np
-from numba import njit, objmode
+from numba import njit, objmode, prange
 
 _EPS = np.finfo(np.float64).eps / 2.0  # Shewchuk's epsilon (half an ulp of 1)
 _O2_BOUND = (3.0 + 16.0 * _EPS) * _EPS
@@ -198,11 +198,22 @@ def morton_order(points):
     span = max(float(np.ptp(points, axis=0).max()), 1e-300)
     bits = 21 if points.shape[1] == 3 else 31
     q = ((points - lo) / span * (2**bits - 1)).astype(np.uint64)
-    key = np.zeros(len(points), dtype=np.uint64)
-    for b in range(bits - 1, -1, -1):
-        for k in range(points.shape[1]):
-            key = (key << np.uint64(1)) | ((q[:, k] >> np.uint64(b)) & np.uint64(1))
-    return np.argsort(key, kind="stable")
+    return np.argsort(_morton_keys(q, bits), kind="stable")
+
+
+@njit(cache=True, parallel=True)
+def _morton_keys(q, bits):
+    """The bits of the integer coordinates q (N, D) interleaved, highest bit and first axis first."""
+    n, d = q.shape
+    key = np.zeros(n, dtype=np.uint64)
+    one = np.uint64(1)
+    for i in prange(n):
+        kv = np.uint64(0)
+        for b in range(bits - 1, -1, -1):
+            for c in range(d):
+                kv = (kv << one) | ((q[i, c] >> np.uint64(b)) & one)
+        key[i] = kv
+    return key
 
 
 # The triangulation under construction: vertex ids and neighbours of every simplex slot (-1: none), the

@@ -7,7 +7,7 @@ cofactors divided by det(E) are the gradients of the barycentric coordinates use
 interpolation (paper Eq. 5).
 """
 import numpy as np
-from numba import njit, prange
+from numba import get_num_threads, njit, prange
 
 _FACT = (1.0, 1.0, 2.0, 6.0)
 
@@ -67,6 +67,34 @@ def signed_volumes(vx):
 def simplex_volumes(vx):
     """Unsigned volumes of simplices with vertex coordinates vx (M, D+1, D)."""
     return np.abs(signed_volumes(vx))
+
+
+@njit(cache=True, parallel=True)
+def _signed_volumes_at(points, simplices, images, box):
+    m, k = simplices.shape
+    d = points.shape[1]
+    periodic = box.shape[0] > 0
+    fact = 1.0 if d == 1 else (2.0 if d == 2 else 6.0)
+    out = np.empty(m)
+    chunk = 4096
+    for ch in prange((m + chunk - 1) // chunk):
+        x = np.empty((k, d))
+        cof = np.empty((k, d))
+        for s in range(ch * chunk, min(m, (ch + 1) * chunk)):
+            for a in range(k):
+                for c in range(d):
+                    x[a, c] = points[simplices[s, a], c] + (images[s, a, c] * box[c] if periodic else 0.0)
+            out[s] = _cofactors(x, cof) / fact
+    return out
+
+
+def signed_volumes_at(points, simplices, images=None, box=None):
+    """signed_volumes(simplex_points(points, simplices, images, box)), bitwise, without the (M, D+1, D) array
+    of vertex coordinates."""
+    points = np.ascontiguousarray(points, dtype=np.float64)
+    if box is None:
+        return _signed_volumes_at(points, simplices, _NO_IMAGES, _NO_BOX)
+    return _signed_volumes_at(points, simplices, images, np.asarray(box, dtype=np.float64))
 
 
 
@@ -245,23 +273,38 @@ def simplex_gradients(points, simplices, values):
 
 # ------------------------------------------------------------------------------ sums over vertex stars
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
+def bucket_order(bucket, n, threads):
+    """Stable counting sort of the items 0..M-1 by bucket[item] in [0, n): (ptr (n+1,), order (M,)), the items
+    of bucket i at order[ptr[i]:ptr[i+1]] in increasing order. Contiguous chunks of items, one per thread, are
+    counted and placed in parallel; the result does not depend on the number of threads."""
+    m = bucket.shape[0]
+    chunks = max(1, min(threads, m // 65536))
+    counts = np.zeros((chunks, n), dtype=np.int64)
+    for c in prange(chunks):
+        for f in range(m * c // chunks, m * (c + 1) // chunks):
+            counts[c, bucket[f]] += 1
+    ptr = np.zeros(n + 1, dtype=np.int64)
+    for i in range(n):
+        total = ptr[i]
+        for c in range(chunks):  # counts becomes the first position of chunk c's items of bucket i
+            k = counts[c, i]
+            counts[c, i] = total
+            total += k
+        ptr[i + 1] = total
+    order = np.empty(m, dtype=np.int64)
+    for c in prange(chunks):
+        fill = counts[c]
+        for f in range(m * c // chunks, m * (c + 1) // chunks):
+            order[fill[bucket[f]]] = f
+            fill[bucket[f]] += 1
+    return ptr, order
+
+
 def vertex_stars(simplices, n):
     """CSR lists of the (simplex, slot) entries of every vertex: entries of vertex i are
     idx[ptr[i]:ptr[i+1]], flat indices m*(D+1) + slot in increasing order (a counting sort)."""
-    flat = simplices.ravel()
-    ptr = np.zeros(n + 1, dtype=np.int64)
-    for f in range(flat.shape[0]):
-        ptr[flat[f] + 1] += 1
-    for i in range(n):
-        ptr[i + 1] += ptr[i]
-    fill = ptr[:-1].copy()
-    idx = np.empty(flat.shape[0], dtype=np.int64)
-    for f in range(flat.shape[0]):
-        i = flat[f]
-        idx[fill[i]] = f
-        fill[i] += 1
-    return ptr, idx
+    return bucket_order(np.ascontiguousarray(simplices).ravel(), n, get_num_threads())
 
 
 @njit(cache=True, parallel=True)

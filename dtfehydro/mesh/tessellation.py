@@ -37,7 +37,7 @@ from scipy.spatial import Delaunay, QhullError
 from ..validation import check_duplicates, check_positions
 from .bowyer_watson import triangulate
 from .ghosts import ghost_points, perturbation, perturbation_at_spacing
-from .simplices import circumsphere, circumspheres, simplex_points, simplex_volumes, star_sum, star_sum_vectors, vertex_stars
+from .simplices import bucket_order, circumsphere, circumspheres, signed_volumes_at, simplex_points, simplex_volumes, star_sum, star_sum_vectors, vertex_stars
 
 # initial ghost margin in mean spacings: just above the largest Delaunay circumradius of Poisson sets
 # of ~1e5 points (1.6 in 3D, 2.2 in 2D); clustered sets grow it to the measured need.
@@ -108,6 +108,10 @@ class Tessellation:
     def vertex_coordinates(self, positions):
         """Unwrapped vertex coordinates (M, D+1, D) of the simplices for the given positions."""
         return simplex_points(positions, self.simplices, self.images, self.box)
+
+    def signed_volumes(self, positions):
+        """Signed volumes (M,) of the simplices for the given positions (unwrapped periodic images)."""
+        return signed_volumes_at(positions, self.simplices, self.images, self.box)
 
 
 def _triangulate(points, backend):
@@ -213,7 +217,7 @@ def _kept(moved, ext, lo, hi, box):
 
 def _tiles(points, simplices, vol_box):
     """(do the simplex volumes tile the box?, the volumes)"""
-    vol = simplex_volumes(simplex_points(points, simplices))
+    vol = np.abs(signed_volumes_at(points, simplices))
     return abs(vol.sum() - vol_box) <= 1e-9 * vol_box, vol
 
 
@@ -232,97 +236,97 @@ def _lowest_vertex_real(orig_v, img_v, d):
 
 
 @njit(cache=True, parallel=True)
-def _vertex_order(orig_v, img_v):
-    """(particle, image) key of every vertex, the keys sorted within each simplex (insertion sort of D+1
-    entries), and the permutation that sorts them."""
-    m, k = orig_v.shape
-    d = img_v.shape[2]
+def _vertex_order(orig, img, simplices):
+    """(particle, image) key of every vertex of the simplices (point ids), particle * 3^D + image code of the
+    point (orig[p], img[p]), the keys sorted within each simplex (insertion sort of D+1 entries)."""
+    m, k = simplices.shape
+    d = img.shape[1]
     key = np.empty((m, k), dtype=np.int64)
-    within = np.empty((m, k), dtype=np.int64)
     for s in prange(m):
         for a in range(k):
+            p = simplices[s, a]
             code = 0
             for c in range(d):
-                code = code * 3 + img_v[s, a, c] + 1
-            kv = np.int64(orig_v[s, a]) * 3**d + code
+                code = code * 3 + img[p, c] + 1
+            kv = np.int64(orig[p]) * 3**d + code
             b = a - 1
             while b >= 0 and key[s, b] > kv:
                 key[s, b + 1] = key[s, b]
-                within[s, b + 1] = within[s, b]
                 b -= 1
             key[s, b + 1] = kv
-            within[s, b + 1] = a
-    return key, within
+    return key
+
+
+@njit(cache=True, parallel=True)
+def _lexsort_rows(key, n, threads):
+    """The stable lexicographic order of the rows of key (np.lexsort of its columns, first column first) and
+    the rows in that order: a counting sort by the particle of the first key, then an insertion sort of each
+    particle's few rows, on a copy of the rows in bucket order."""
+    m, k = key.shape
+    start, rows = bucket_order(key[:, 0] // 3 ** (k - 1), n, threads)
+    out = np.empty((m, k), dtype=np.int64)
+    for s in prange(m):
+        for a in range(k):
+            out[s, a] = key[rows[s], a]
+    for i in prange(n):
+        for a in range(start[i] + 1, start[i + 1]):
+            r = rows[a]
+            kv = out[a].copy()
+            b = a - 1
+            while b >= start[i] and _vector_less(kv, out, b):
+                rows[b + 1] = rows[b]
+                out[b + 1] = out[b]
+                b -= 1
+            rows[b + 1] = r
+            out[b + 1] = kv
+    return rows, out
 
 
 @njit(cache=True, inline="always")
-def _row_less(key, r, q):
-    """Row r of key before row q, lexicographically."""
-    for a in range(key.shape[1]):
-        if key[r, a] != key[q, a]:
-            return key[r, a] < key[q, a]
+def _vector_less(kv, key, q):
+    """The key kv before row q of key, lexicographically."""
+    for a in range(kv.shape[0]):
+        if kv[a] != key[q, a]:
+            return kv[a] < key[q, a]
     return False
 
 
 @njit(cache=True, parallel=True)
-def _lexsort_rows(key, n):
-    """The stable lexicographic order of the rows of key (np.lexsort of its columns, first column first):
-    a counting sort by the particle of the first key, then an insertion sort of each particle's few rows."""
-    m, k = key.shape
-    base = key[:, 0] // 3 ** (k - 1) if m else key[:, 0]
-    start = np.zeros(n + 1, dtype=np.int64)
-    for s in range(m):
-        start[base[s] + 1] += 1
-    for i in range(n):
-        start[i + 1] += start[i]
-    fill = start[:-1].copy()
-    rows = np.empty(m, dtype=np.int64)
-    for s in range(m):
-        rows[fill[base[s]]] = s
-        fill[base[s]] += 1
-    for i in prange(n):
-        for a in range(start[i] + 1, start[i + 1]):
-            r = rows[a]
-            b = a - 1
-            while b >= start[i] and _row_less(key, r, rows[b]):
-                rows[b + 1] = rows[b]
-                b -= 1
-            rows[b + 1] = r
-    return rows
-
-
-@njit(cache=True, parallel=True)
-def _gather(orig_v, img_v, rows, within):
-    m, k = within.shape
-    d = img_v.shape[2]
+def _gather(sorted_key, d):
+    """(particles, images) of the simplices, decoded from their vertex keys."""
+    m, k = sorted_key.shape
+    cells = 3**d
     simp = np.empty((m, k), dtype=np.int64)
     images = np.empty((m, k, d), dtype=np.int8)
     for s in prange(m):
-        r = rows[s]
         for a in range(k):
-            w = within[r, a]
-            simp[s, a] = orig_v[r, w]
-            for c in range(d):
-                images[s, a, c] = img_v[r, w, c]
+            particle = sorted_key[s, a] // cells
+            code = sorted_key[s, a] - particle * cells
+            simp[s, a] = particle
+            for c in range(d - 1, -1, -1):
+                images[s, a, c] = code % 3 - 1
+                code //= 3
     return simp, images
 
 
-def _canonical_order(orig_v, img_v, d):
+def _canonical_order(orig, img, simplices, n):
     """Sort vertices within each simplex and the simplices themselves by (particle, image) keys, so the
     result depends only on the tessellation, not on the backend's output order, the ghosts or the margin.
-    Returns (simplices, images, rows), rows the order of the input simplices."""
-    orig_v = np.ascontiguousarray(orig_v, dtype=np.int64)
-    img_v = np.ascontiguousarray(img_v, dtype=np.int8)
-    key, within = _vertex_order(orig_v, img_v)
-    rows = _lexsort_rows(key, int(orig_v.max(initial=-1)) + 1)
-    return (*_gather(orig_v, img_v, rows, within), rows)
+    ``simplices`` index points of particle ``orig`` (< n) and image ``img``. Returns (simplices, images,
+    rows), rows the order of the input simplices."""
+    key = _vertex_order(np.ascontiguousarray(orig, dtype=np.int64), np.ascontiguousarray(img, dtype=np.int8),
+                        np.ascontiguousarray(simplices, dtype=np.int64))
+    rows, sorted_key = _lexsort_rows(key, n, get_num_threads())
+    return (*_gather(sorted_key, img.shape[1]), rows)
 
 
 def canonical_order(vertex_particles, vertex_images):
     """The canonical order of simplices given by their vertex particles (M, D+1) and images (M, D+1, D) in
     {-1, 0, 1}: (simplices, images, rows), rows the order of the input simplices (used by the distributed
     tessellation, mesh-independent like the serial one)."""
-    return _canonical_order(vertex_particles, vertex_images, vertex_images.shape[2])
+    m, k, d = vertex_images.shape
+    return _canonical_order(vertex_particles.ravel(), vertex_images.reshape(m * k, d),
+                            np.arange(m * k).reshape(m, k), int(vertex_particles.max(initial=-1)) + 1)
 
 
 def check_backend(backend):
@@ -417,7 +421,7 @@ def _periodic_delaunay(x, b, margin, backend):
             ext_keep, need = _keep_lowest_real(ext, moved, orig, img, b)
             tiles, vol = _tiles(pts, ext_keep, vol_box)
         if np.all(need <= m) and tiles:
-            simp, images, rows = _canonical_order(orig[ext_keep], img[ext_keep], d)
+            simp, images, rows = _canonical_order(orig, img, ext_keep, n)
             tess = Tessellation(d, n, b, simp, images, x, float(m.max()), float(need.max()),
                                 None if ext is None else (pts, orig.astype(np.int64), ext, nbrs))
             _check_vertices(tess, n, vol[rows])

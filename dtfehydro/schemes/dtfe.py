@@ -33,7 +33,7 @@ import numpy as np
 
 from ..estimators.dtfe import contiguous_volumes
 from ..estimators.kernels import neighbour_sphere_radius
-from ..mesh.simplices import signed_volumes, simplex_sums, volume_gradients, volume_rates
+from ..mesh.simplices import simplex_sums, volume_gradients, volume_rates
 from ..mesh.tessellator import Tessellator
 from ..mesh.voronoi import VoronoiFaces
 from ..parameters import Key, non_negative
@@ -184,8 +184,7 @@ class DTFEScheme(HydroScheme):
         """W'_i: the star volumes of the old simplices at the moved positions (signed, relative to their
         orientation before the drift, so they are defined however the particles moved)."""
         tess = geo_old.tess
-        orientation = np.sign(signed_volumes(tess.vertex_coordinates(x_old)))
-        return tess.star_sum(signed_volumes(tess.vertex_coordinates(x_moved)) * orientation)
+        return tess.star_sum(tess.signed_volumes(x_moved) * np.sign(tess.signed_volumes(x_old)))
 
     def topology_changed(self, geo_old, geo_new, x_old, x_moved, m, u, aux=None):
         """Pressure-keeping remap of u where the drift changed the tessellation (docs/noise.md §4).
