@@ -125,7 +125,7 @@ def _distributed():
 #: Chains of workloads: each chain runs in a process of its own, its workloads one after the other, the chains at
 #: the same time. A workload loads from numba's cache what an earlier one of either chain compiled, so the heavy
 #: shared kernels (the triangulation, the SPH neighbours) come first, and the two chains take about equally long
-#: (about 75 s each from an empty cache on the reference machine).
+#: (71 and 80 s from an empty cache on the reference machine).
 CHAINS = ((_dtfe_densities, _kinetic), (_sph_and_cooling, _dtfe_fields, _dtfe_and_vph_steps, _distributed))
 
 
