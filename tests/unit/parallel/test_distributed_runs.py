@@ -67,9 +67,9 @@ def _assert_same(a, b):
         assert np.array_equal(x, y)
 
 
-def _assert_same_run(one, two, snapshot="snapshot_0001"):
+def _assert_same_run(one, two):
     """Final particles, statistics, and dt and simplex (or pair) counts step by step, of a 1- and a 2-rank run."""
-    _assert_same(one / f"{snapshot}.hdf5", two / f"{snapshot}.0.hdf5")
+    _assert_same(one / "snapshot_0001.hdf5", two / "snapshot_0001.0.hdf5")
     assert (one / "statistics.txt").read_text() == (two / "statistics.txt").read_text()
     steps = [[line.split()[:4] for line in (d / "timesteps.txt").read_text().splitlines()] for d in (one, two)]
     assert steps[0] == steps[1] and len(steps[0]) > 3
