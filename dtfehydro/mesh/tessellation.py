@@ -270,24 +270,21 @@ def _lexsort_rows(key, n, threads):
             out[s, a] = key[rows[s], a]
     for i in prange(n):
         for a in range(start[i] + 1, start[i + 1]):
-            r = rows[a]
-            kv = out[a].copy()
-            b = a - 1
-            while b >= start[i] and _vector_less(kv, out, b):
-                rows[b + 1] = rows[b]
-                out[b + 1] = out[b]
+            b = a
+            while b > start[i] and _row_less(out, b, b - 1):  # move row a down by adjacent swaps (stable)
+                rows[b], rows[b - 1] = rows[b - 1], rows[b]
+                for c in range(k):
+                    out[b, c], out[b - 1, c] = out[b - 1, c], out[b, c]
                 b -= 1
-            rows[b + 1] = r
-            out[b + 1] = kv
     return rows, out
 
 
 @njit(cache=True, inline="always")
-def _vector_less(kv, key, q):
-    """The key kv before row q of key, lexicographically."""
-    for a in range(kv.shape[0]):
-        if kv[a] != key[q, a]:
-            return kv[a] < key[q, a]
+def _row_less(key, r, q):
+    """Row r of key before row q, lexicographically."""
+    for a in range(key.shape[1]):
+        if key[r, a] != key[q, a]:
+            return key[r, a] < key[q, a]
     return False
 
 
