@@ -284,7 +284,7 @@ class SPHScheme(HydroScheme):
         j is in the k-NN list of i (N_s entries, i itself included) exactly when r_ij < 2 h_i, so the
         union of the lists holds every pair with a non-zero W̄_ij.
         """
-        m = np.ascontiguousarray(np.broadcast_to(np.asarray(m, dtype=np.float64), (len(x),)))
+        m = np.require(np.broadcast_to(np.asarray(m, dtype=np.float64), (len(x),)), np.float64, ("C", "W"))
         rho, h, neighbours = hk89_density(x, m, box, neighbour_number(x.shape[1], self.n_neighbours))
         return self.geometry_of(x, m, box, rho, h, neighbours)
 
