@@ -332,7 +332,7 @@ def check_backend(backend):
         raise ValueError(f"unknown tessellation backend {backend!r}; choose one of {', '.join(BACKENDS)}")
 
 
-def delaunay(positions, box=None, *, margin=None, check=True, backend="auto"):
+def delaunay(positions, box=None, *, margin=None, check=True, backend="auto", noise=None):
     """Delaunay tessellation of particles in an open set or a periodic box [0, box).
 
     Parameters
@@ -348,6 +348,9 @@ def delaunay(positions, box=None, *, margin=None, check=True, backend="auto"):
         Reject coincident particles first.
     backend : str
         One of :data:`BACKENDS`.
+    noise : ndarray (N, D), optional
+        Periodic only: the connectivity perturbation of each particle (default
+        :func:`~dtfehydro.mesh.ghosts.perturbation`).
 
     Returns
     -------
@@ -365,7 +368,8 @@ def delaunay(positions, box=None, *, margin=None, check=True, backend="auto"):
         raise ValueError(f"a {d}D tessellation needs at least {d + 1} particles, got {n}")
     if b is None:
         return _open_delaunay(x, backend)
-    return _periodic_delaunay(x, b, margin, "bowyer-watson" if backend == "auto" else backend)
+    return _periodic_delaunay(x, b, margin, "bowyer-watson" if backend == "auto" else backend,
+                              perturbation(n, b) if noise is None else noise)
 
 
 def _open_delaunay(x, backend):
@@ -395,7 +399,7 @@ def _keep_lowest_real(ext, moved, orig, img, b):
     return ext[keep], need
 
 
-def _periodic_delaunay(x, b, margin, backend):
+def _periodic_delaunay(x, b, margin, backend, noise):
     """Periodic tessellation with a verified ghost margin, grown until every kept simplex is Delaunay and
     the kept volumes tile the box (docs/tessellation.md §1)."""
     n, d = x.shape
@@ -403,7 +407,6 @@ def _periodic_delaunay(x, b, margin, backend):
     spacing = (vol_box / n) ** (1.0 / d)
     m = np.full(d, _MARGIN[d] * spacing if margin is None else float(margin))
     m = np.minimum(m, b)
-    noise = perturbation(n, b)
     for _ in range(20):
         pts, orig, img, moved = ghost_points(x, b, m, noise)
         # the backend tested the emptiness of the perturbed points' circumspheres

@@ -34,8 +34,10 @@ class Tessellator:
         self.counts = {"kinetic": 0, "rebuilt": 0}
         self.last = {}
 
-    def __call__(self, x, box):
-        """The Delaunay tessellation of positions x (N, D) in ``box`` (None: open set)."""
+    def __call__(self, x, box, noise=None):
+        """The Delaunay tessellation of positions x (N, D) in ``box`` (None: open set); ``noise`` (N, D) the
+        connectivity perturbation of a periodic set (default :func:`~dtfehydro.mesh.ghosts.perturbation`), the
+        same at every call."""
         n, d = x.shape
         spacing = None if box is None else (float(np.prod(box)) / n) ** (1.0 / d)
         if self._mesh is not None and self._mesh.n == n:
@@ -50,11 +52,12 @@ class Tessellator:
         else:
             self.last = {"method": "rebuilt"}
         guess = None if self._margin_spacings is None else self._margin_spacings * spacing
-        tess = delaunay(x, box, check=False, margin=guess, backend=self.backend)
+        if box is not None:
+            self._noise = perturbation(n, box) if noise is None else noise
+        tess = delaunay(x, box, check=False, margin=guess, backend=self.backend, noise=self._noise)
         self.counts["rebuilt"] += 1
         self._mesh = None
         if self.kinetic and box is not None and d == 3:
-            self._noise = perturbation(n, box)
             self._mesh = KineticMesh.from_tessellation(tess, x, x + self._noise)
         if box is not None:  # next rebuild's first guess: 15% above what this one needed
             self._margin_spacings = 1.15 * tess.margin_needed / spacing

@@ -10,7 +10,7 @@ halos, minimum-image distances) cells are wrapped into [0, G).
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 _MAX_LEVEL = {1: 60, 2: 29, 3: 19}  # codes of [-G, 2G)^D must fit in an int64
 
@@ -69,19 +69,47 @@ def _box_codes(lo, hi, g, wrap, count_only, out):
 
 
 @njit(cache=True)
-def _covered(lo, hi, g, wrap, codes):
-    """Is every cell of each box [lo, hi] (M, D) among the sorted codes?"""
+def _covered(lo, hi, g, codes):
+    """Is every cell of each box [lo, hi] (M, D), wrapped into the grid, among the sorted codes?"""
     m, d = lo.shape
     ok = np.ones(m, dtype=np.bool_)
     c = np.empty(d, dtype=np.int64)
     for s in range(m):
         for t in range(_box_size(lo, hi, s)):
-            _cell_of_box(lo, hi, s, t, g, wrap, c)
+            _cell_of_box(lo, hi, s, t, g, True, c)
             code = _code(c, g)
             j = np.searchsorted(codes, code)
             if code < 0 or j == codes.shape[0] or codes[j] != code:
                 ok[s] = False
                 break
+    return ok
+
+
+@njit(cache=True, parallel=True)
+def _boxes_held(first, table, shape, lo, hi):
+    """Is every cell of each box [lo, hi] (M, D) held? ``table`` (flattened, C order, ``shape``) counts the
+    held cells c < t per axis of the bounding box from ``first``: a box's count is the alternating sum of
+    the table at its 2^D corners (inclusion-exclusion)."""
+    m, d = lo.shape
+    ok = np.zeros(m, dtype=np.bool_)
+    for s in prange(m):
+        size = 1
+        inside = True
+        for k in range(d):
+            size *= hi[s, k] - lo[s, k] + 1
+            inside &= lo[s, k] >= first[k] and hi[s, k] - first[k] + 1 < shape[k]
+        if not inside:
+            continue
+        count = 0
+        for corner in range(1 << d):
+            flat, lower = 0, 0
+            for k in range(d):
+                upper = (corner >> k) & 1
+                t = hi[s, k] - first[k] + 1 if upper else lo[s, k] - first[k]
+                lower += 1 - upper
+                flat = flat * shape[k] + t
+            count += -table[flat] if lower % 2 else table[flat]
+        ok[s] = count == size
     return ok
 
 
@@ -96,6 +124,7 @@ class Region:
         self.images = images
         self.width = self.box / self.g
         self.codes = np.zeros(0, dtype=np.int64)
+        self._table = None
 
     def coords(self, codes):
         """Cell coordinates (K, D) of codes."""
@@ -128,14 +157,28 @@ class Region:
     def covers(self, centres, radii):
         """Does the region hold every cell that each ball (centre, radius) meets?"""
         lo, hi = self.ball_boxes(centres, radii)
-        if not self.images:
-            hi = np.minimum(hi, lo + self.g - 1)
-        return _covered(lo, hi, self.g, not self.images, self.codes)
+        if self.images:
+            return self._box_held(lo, hi)
+        return _covered(lo, np.minimum(hi, lo + self.g - 1), self.g, self.codes)
+
+    def _box_held(self, lo, hi):
+        """Are all cells of each box [lo, hi] (M, D) held? From the held-cell counts of boxes by inclusion-
+        exclusion over a summed table on the bounding box of the cells (images: no wrapping)."""
+        if self._table is None:
+            cells = self.coords(self.codes)
+            first = cells.min(axis=0) if len(cells) else np.zeros(self.dim, dtype=np.int64)
+            held = np.zeros(tuple(cells.max(axis=0) - first + 2) if len(cells) else (1,) * self.dim, dtype=np.int32)
+            held[tuple((cells - first + 1).T)] = 1
+            for k in range(self.dim):
+                held = np.cumsum(held, axis=k, dtype=np.int32)
+            self._table = (first, held.ravel(), np.array(held.shape, dtype=np.int64))
+        return _boxes_held(*self._table, lo, hi)
 
     def add(self, codes):
         """Add cells; returns the codes that were new."""
         new = np.setdiff1d(codes, self.codes, assume_unique=True)
         self.codes = np.union1d(self.codes, new)
+        self._table = None
         return new
 
     def encode(self, coords):

@@ -2,12 +2,13 @@
 
 Each rank triangulates the particles of a held region of cells (:mod:`~dtfehydro.parallel.cells`), its
 own and imported ones with their periodic images, on the connectivity coordinates of the serial code
-(positions + the same perturbation per particle). A simplex is *certified* when its circumsphere lies
-inside the region (then its emptiness was tested against every particle image that could be inside it)
-and none of its faces is a hull face of the local triangulation. The simplices needed are those incident
-to the *centres*: ring 1 the real copies of the rank's particles, ring r+1 every vertex of a simplex
-incident to ring r. Until all of them are certified on every rank, the region grows by the cells that the
-uncertified spheres reach and the triangulation is redone. A certified simplex is a simplex of the serial
+(positions + the same perturbation per particle; :mod:`~dtfehydro.parallel.local_mesh`, which updates it
+kinetically while the held set stays the same). A simplex is *certified* when its circumsphere lies inside
+the region (then its emptiness was tested against every particle image that could be inside it) and it is
+not foreign to the real box (no dummy vertex, not wrapped across the local box). The simplices needed are
+those incident to the *centres*: ring 1 the real copies of the rank's particles, ring r+1 every vertex of
+a simplex incident to ring r. Until all of them are certified on every rank, the region grows by the cells
+that the uncertified spheres reach and the triangulation is redone. A certified simplex is a simplex of the serial
 tessellation and a centre's certified star is its whole star, so the union over ranks is exact.
 
 Every simplex is then moved to the serial code's translate (circumcentre in the box) and sorted in the
@@ -16,21 +17,23 @@ serial canonical order, so volumes and star sums repeat the serial floating-poin
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit, prange
 
-from ..mesh.bowyer_watson import morton_order, triangulate
 from ..mesh.ghosts import PERTURBATION
-from ..mesh.simplices import circumspheres, simplex_points, star_sum, vertex_stars
+from ..mesh.simplices import circumsphere, simplex_points, star_sum, vertex_stars
 from ..mesh.tessellation import canonical_order
 from ..validation import check_duplicates, check_positions
 from .cells import Region, halo_level
 from .decomposition import check_rank_count
 from .halo import Halo, largest_move
 from .keys import cell_coords
+from .local_mesh import LocalMesh
 from .noise import perturbation_rows
 
 #: First halo reach per certified ring, in mean spacings beyond the cells of the rank's particles (measured
 #: on 32k Poisson points on 2 ranks: one round from 2.0 in 3D and 4.0 in 2D, whose spheres are larger).
 REACH = {2: 4.0, 3: 2.5}
+_CHUNK = 1024       # simplices per parallel work item
 _GROW = 1.25        # an uncertified sphere asks for the cells within 1.25 times its radius (+ one cell)
 _MAX_ROUNDS = 30
 
@@ -44,8 +47,9 @@ class DistributedTessellation:
     (the serial translate: x = positions[s] + images * box); ``ring`` (M,): 1 for the simplices incident to
     one of this rank's particles, r for those certified for the r-th ring of centres; ``complete`` (H,):
     held particles whose whole star is among the simplices. ``n`` is the global particle number, ``rounds``
-    the halo rounds taken and ``points`` the points of the last local triangulation; ``halo``, ``region``
-    and ``origin`` (positions when imported) the held set, for :func:`moved_tessellation`.
+    the halo rounds taken and ``points`` the held points of the local tessellation; ``halo``, ``region``,
+    ``origin`` (positions when imported) and ``mesh`` (the local tessellation) the held set, for
+    :func:`moved_tessellation`.
     """
 
     dim: int
@@ -64,6 +68,7 @@ class DistributedTessellation:
     halo: Halo | None = None
     region: Region | None = None
     origin: np.ndarray | None = None
+    mesh: LocalMesh | None = None
     _stars: tuple | None = None
 
     @property
@@ -99,19 +104,6 @@ class DistributedTessellation:
         return self.ids[self.simplices[sel]], self.images[sel]
 
 
-def _local_triangulation(halo, region, n, box):
-    """Points of the region (held index, image), their connectivity coordinates, and their Delaunay
-    simplices and neighbours (Bowyer-Watson, -1 across hull faces)."""
-    held, img = halo.points(region.coords(region.codes))
-    noise = perturbation_rows(halo.held["ids"], n, box)
-    pts = halo.held["positions"][held] + img * box
-    order = morton_order(pts)
-    held, img, pts = held[order], img[order], pts[order]
-    moved = pts + noise[held]
-    simp, nbrs = triangulate(moved, order=np.arange(len(moved)))
-    return held, img, moved, simp, nbrs, noise
-
-
 def _rings(centre, simp, rings):
     """Ring (M,) of every simplex (0: not needed) and the centres of the last ring (P,) bool."""
     ring = np.zeros(len(simp), dtype=np.int8)
@@ -124,42 +116,87 @@ def _rings(centre, simp, rings):
     return ring, centre
 
 
-def _uncertified(region, moved, simp, nbrs, slack):
-    """Among simplices, those not certified: (mask, circumcentres, radii)."""
-    cen, rad = circumspheres(simplex_points(moved, simp))
+def _uncertified(region, spheres, foreign, slack):
+    """Among simplices with circumspheres (centres (M, D), radii (M,)), those not certified: (mask,
+    circumcentres, radii)."""
+    cen, rad = spheres
     rad = np.minimum(rad, 3.0 * float(region.box.max()))
     covered = region.covers(cen, rad * (1.0 + 1e-9) + slack)
-    return ~(covered & np.all(nbrs >= 0, axis=1)), cen, rad
+    return ~covered | foreign, cen, rad
 
 
-def _serial_translate(vid, vimg, vh, halo, noise, box):
-    """Vertex images of the translate the serial code keeps (circumcentre in the box), found from one
-    translation-invariant representative so that every rank chooses alike."""
-    key = vid * 5 ** vimg.shape[2] + np.sum((vimg + 2) * 5 ** np.arange(vimg.shape[2] - 1, -1, -1), axis=2)
-    within = np.argsort(key, axis=1, kind="stable")
-    vid = np.take_along_axis(vid, within, axis=1)
-    vh = np.take_along_axis(vh, within, axis=1)
-    vimg = np.take_along_axis(vimg, within[..., None], axis=1)
-    vimg = vimg - vimg[:, :1]  # the lowest (id, image) vertex at image 0
-    moved = halo.held["positions"][vh] + vimg * box + noise[vh]
-    cen, _ = circumspheres(np.ascontiguousarray(moved))
-    return vid, vimg - np.floor(cen / box).astype(np.int64)[:, None, :]
+@njit(cache=True, parallel=True)
+def _serial_translate(simplices, held, img, positions, noise, box):
+    """The translate the serial code keeps (circumcentre in the box) of simplices of points (held index
+    ``held``, image ``img``), found from one translation-invariant representative so that every rank chooses
+    alike: the vertices sorted by (particle, image), the lowest at image 0 (the held particles are sorted by
+    id, so held indices order as the ids); its circumcentre's box is then subtracted. Returns (held indices
+    (M, D+1) int64, images (M, D+1, D) int8, whether some image is beyond -1..1)."""
+    m, k = simplices.shape
+    d = img.shape[1]
+    out_id = np.empty((m, k), dtype=np.int64)
+    out_img = np.empty((m, k, d), dtype=np.int8)
+    chunks = (m + _CHUNK - 1) // _CHUNK
+    wide = np.zeros(chunks, dtype=np.bool_)
+    for c in prange(chunks):
+        key, order = np.empty(k, dtype=np.int64), np.empty(k, dtype=np.int64)
+        rel = np.empty((k, d), dtype=np.int64)
+        x, cof, cen = np.empty((k, d)), np.zeros((k, d)), np.empty(d)
+        for s in range(c * _CHUNK, min(m, (c + 1) * _CHUNK)):
+            for a in range(k):
+                order[a] = a
+                p = simplices[s, a]
+                key[a] = held[p]
+                for q in range(d):
+                    key[a] = key[a] * 5 + img[p, q] + 2
+            for a in range(1, k):  # stable insertion sort of the k vertices by key
+                b = a
+                while b > 0 and key[order[b - 1]] > key[order[b]]:
+                    order[b - 1], order[b] = order[b], order[b - 1]
+                    b -= 1
+            low = simplices[s, order[0]]
+            for a in range(k):
+                p = simplices[s, order[a]]
+                h = held[p]
+                out_id[s, a] = h
+                for q in range(d):
+                    rel[a, q] = img[p, q] - img[low, q]
+                    x[a, q] = positions[h, q] + rel[a, q] * box[q] + noise[h, q]
+            circumsphere(x, cof, cen)
+            for q in range(d):
+                shift = np.int64(np.floor(cen[q] / box[q]))
+                for a in range(k):
+                    r = rel[a, q] - shift
+                    wide[c] |= r < -1 or r > 1
+                    out_img[s, a, q] = r
+    return out_id, out_img, wide.any()
+
+
+@njit(cache=True)
+def _run_starts(s, images):
+    """Rows of sorted (s, images) that differ from the row before (the first row included)."""
+    m, k = s.shape
+    first = np.ones(m, dtype=np.bool_)
+    for r in range(1, m):
+        same = True
+        for a in range(k):
+            same &= s[r, a] == s[r - 1, a]
+            for q in range(images.shape[2]):
+                same &= images[r, a, q] == images[r - 1, a, q]
+        first[r] = not same
+    return np.flatnonzero(first)
 
 
 def _canonical_set(simp, ring, held, img, halo, noise, box, comm):
     """The needed simplices in the serial translate and canonical order, each once, as held indices;
     with their ring (1 where a vertex is owned by this rank)."""
-    vh = held[simp]
-    vid, vimg = _serial_translate(halo.held["ids"][vh], img[simp].astype(np.int64), vh, halo, noise, box)
-    wide = np.any(np.abs(vimg) > 1)
+    vh, vimg, wide = _serial_translate(simp, held, img, halo.held["positions"], noise, box)
     comm.raise_together("a Delaunay simplex spans more than the periodic box: too few particles for this box"
                         if wide else None)
-    s, images, rows = canonical_order(vid, vimg.astype(np.int8))
-    first = np.ones(len(s), dtype=bool)
-    first[1:] = np.any(s[1:] != s[:-1], axis=1) | np.any(images[1:] != images[:-1], axis=(1, 2))
-    starts = np.flatnonzero(first)
+    s, images, rows = canonical_order(vh, vimg)
+    starts = _run_starts(s, images)
     ring = np.minimum.reduceat(ring[rows], starts) if len(starts) else ring[:0]
-    s = halo.index_of(s[starts])
+    s = s[starts]
     ring = np.where(np.any(halo.held["owner"][s] == comm.rank, axis=1), 1, np.maximum(ring, 2)).astype(np.int8)
     return s, images[starts], ring
 
@@ -226,13 +263,14 @@ def moved_tessellation(tess, positions, comm, *, rings=1):
     # a particle that crossed a box face since the import is centred at the image next to where it was
     home = np.rint((tess.origin + step - positions) / region.box).astype(np.int64)
     halo.held["positions"] = np.ascontiguousarray(positions)
-    return _certified(halo, region, tess.n, comm, rings, None, moved * (1.0 + 1e-9), tess.origin, home)
+    return _certified(halo, region, tess.n, comm, rings, None, moved * (1.0 + 1e-9), tess.origin, home, tess.mesh)
 
 
-def _certified(halo, region, n, comm, rings, want, moved, origin, home=None):
+def _certified(halo, region, n, comm, rings, want, moved, origin, home=None, mesh=None):
     """The certification loop of :func:`distributed_delaunay` (``want``: the first cells to import, None for
-    a fixed held set whose particles moved by at most ``moved`` from ``origin``, their positions when
-    imported). The centres are the own particles' copies at image ``home`` (H, D) (default 0)."""
+    a fixed held set, tessellated by ``mesh``, whose particles moved by at most ``moved`` from ``origin``,
+    their positions when imported, and by ``home`` (H, D) boxes across the real box's faces). The centres
+    are the own particles' copies at image 0 when imported."""
     b = region.box
     d = len(b)
     spacing = (float(np.prod(b)) / n) ** (1.0 / d)
@@ -241,11 +279,14 @@ def _certified(halo, region, n, comm, rings, want, moved, origin, home=None):
         if want is not None:
             new = region.add(want)
             halo.import_cells(np.unique(region.coords(new) % region.g, axis=0))
-        held, img, pts, simp, nbrs, noise = _local_triangulation(halo, region, n, b)
-        centre = (halo.held["owner"][held] == comm.rank) & np.all(img == (0 if home is None else home[held]), axis=1)
+            mesh = LocalMesh(halo, region, perturbation_rows(halo.held["ids"], n, b))
+        simp, foreign = mesh.tessellate(halo.held["positions"], home)
+        held = mesh.held
+        centre = np.zeros(len(held) + len(mesh.dummies), dtype=bool)
+        centre[:len(held)] = (halo.held["owner"][held] == comm.rank) & np.all(mesh.img == 0, axis=1)
         ring, last = _rings(centre, simp, rings)
         need = ring > 0
-        bad, cen, rad = _uncertified(region, pts, simp[need], nbrs[need], slack)
+        bad, cen, rad = _uncertified(region, mesh.spheres(np.flatnonzero(need)), foreign[need], slack)
         if int(comm.sum_int(np.int64(bad.sum()))) == 0:
             break
         if want is None:
@@ -254,9 +295,10 @@ def _certified(halo, region, n, comm, rings, want, moved, origin, home=None):
     else:
         raise ValueError(f"the halo could not be certified in {_MAX_ROUNDS} rounds (too few particles for "
                          f"{comm.size} ranks, or an extremely clustered set)")
-    s, images, sring = _canonical_set(simp[need], ring[need], held, img, halo, noise, b, comm)
+    img = mesh.img.astype(np.int64) if home is None else mesh.img + home[held]
+    s, images, sring = _canonical_set(simp[need], ring[need], held, img, halo, mesh.particle_noise, b, comm)
     complete = np.zeros(len(halo.held["ids"]), dtype=bool)
-    complete[held[last]] = True
+    complete[held[last[:len(held)]]] = True
     return DistributedTessellation(d, n, b, comm.rank, halo.held["ids"], halo.held["positions"],
-                                   halo.held["owner"], s, images, sring, complete, rounds, len(pts),
-                                   halo, region, halo.held["positions"] if origin is None else origin)
+                                   halo.held["owner"], s, images, sring, complete, rounds, mesh.n_points,
+                                   halo, region, halo.held["positions"] if origin is None else origin, mesh)

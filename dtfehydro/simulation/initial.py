@@ -1,12 +1,15 @@
 """The start of a run: initial particles from the config, or the state and config of a checkpoint."""
+import dataclasses
 import os
 
+import numpy as np
 import yaml
 
 from ..config import apply_overrides, resolve
 from ..ics.generators import GENERATORS
 from ..integrator import State
 from ..io.snapshot import read_snapshot
+from ..mesh.bowyer_watson import morton_order
 from ..validation import check_field, check_particles
 
 
@@ -21,11 +24,12 @@ def initial_snapshot(cfg):
     Returns
     -------
     Snapshot
-        The particles; ValueError naming the file or generator for invalid particles.
+        The particles; ValueError naming the file or generator for invalid particles. Generated particles
+        are numbered along a Morton curve (:func:`in_curve_order`); a file's are taken in its order.
     """
     ic = cfg["InitialConditions"]
     if ic["generator"] is not None:
-        snap = GENERATORS[ic["generator"]].build(ic["parameters"], cfg)
+        snap = in_curve_order(GENERATORS[ic["generator"]].build(ic["parameters"], cfg))
     else:
         snap = read_snapshot(ic["file_name"])
     where = ic["file_name"] or f"generator {ic['generator']}"
@@ -36,6 +40,18 @@ def initial_snapshot(cfg):
     except ValueError as exc:
         raise ValueError(f"{where}: {exc}") from None
     return snap
+
+
+def in_curve_order(snap):
+    """The particles renumbered along a Morton (Z-order) curve, ids 0..N-1 in that order: particles close in
+    space are close in memory, so the loops over simplices, faces and pairs read memory in order
+    (docs/snapshots.md §6)."""
+    order = morton_order(snap.positions)
+    per_particle = {name: getattr(snap, name) for name in ("positions", "velocities", "masses", "internal_energy",
+                                                           "density", "smoothing_length")}
+    per_particle = {name: None if a is None else a[order] for name, a in per_particle.items()}
+    return dataclasses.replace(snap, **per_particle, ids=np.arange(len(order), dtype=np.uint64),
+                               extra={name: a[order] for name, a in snap.extra.items()})
 
 
 def start_info(cfg):

@@ -1,6 +1,7 @@
 """The distributed machinery in one process (docs/parallel.md): keys, cuts, perturbation rows, ordered sums,
 and the one-rank path against the serial tessellation and densities. The 2-rank runs are in
 test_parallel_mpi.py."""
+import itertools
 import subprocess
 import sys
 
@@ -11,6 +12,7 @@ from dtfehydro.estimators.dtfe import dtfe_density
 from dtfehydro.estimators.sph import sph_density
 from dtfehydro.mesh.ghosts import perturbation
 from dtfehydro.mesh.tessellation import delaunay
+from dtfehydro.parallel.cells import Region
 from dtfehydro.parallel.comm import SerialComm, world
 from dtfehydro.parallel.decomposition import check_rank_count, decompose, imbalance
 from dtfehydro.parallel.dtfe import distributed_dtfe_density
@@ -19,6 +21,7 @@ from dtfehydro.parallel.migration import distribute
 from dtfehydro.parallel.noise import perturbation_rows
 from dtfehydro.parallel.reductions import ordered_sum
 from dtfehydro.parallel.sph import distributed_sph_density
+from dtfehydro.parallel.tessellation import REACH, distributed_delaunay, moved_tessellation
 
 
 class AllParticlesHere(SerialComm):
@@ -83,6 +86,40 @@ def test_one_rank_is_the_serial_code(dim):
     rho_sph, h, _ = distributed_sph_density(parts, box, dec, comm)
     rho_s, h_s = sph_density(x, m, box)
     assert np.array_equal(h, h_s[parts["ids"]]) and np.array_equal(rho_sph, rho_s[parts["ids"]])
+
+
+def test_held_boxes_from_the_summed_table():
+    rng = np.random.default_rng(3)
+    for dim in (2, 3):
+        region = Region(np.ones(dim), 3, images=True)
+        region.add(np.unique(region.encode(rng.integers(-3, region.g + 3, size=(60 * dim**2, dim)))))
+        held = set(map(tuple, region.coords(region.codes)))
+        lo = rng.integers(-region.g - 1, 2 * region.g, size=(3000, dim))
+        lo[:1000] = region.coords(region.codes)[rng.integers(0, len(region.codes), 1000)]  # boxes at held cells
+        hi = lo + rng.integers(0, 3, size=lo.shape)
+        brute = [all(c in held for c in itertools.product(*map(range, a, b + 1))) for a, b in zip(lo, hi)]
+        got = region._box_held(lo, hi)
+        assert got.sum() > 50 and np.array_equal(got, brute)
+
+
+def test_the_held_tessellation_follows_the_particles_kinetically():
+    """One rank: the held set of distributed_delaunay, moved four times (drifting across the real box's and
+    the local box's faces), keeps giving the serial simplices, by kinetic updates."""
+    rng = np.random.default_rng(5)
+    n, box = 2000, np.ones(3)
+    x = rng.random((n, 3))
+    comm = SerialComm()
+    parts, dec = distribute({"ids": np.arange(n), "positions": x}, box, comm)
+    tess = distributed_delaunay(parts, box, dec, comm, reach=REACH[3] + 3.0)
+    spacing = n ** (-1.0 / 3.0)
+    drift = np.array([0.37, 0.21, -0.11]) * spacing
+    for step in range(1, 5):
+        y = (x + step * drift + 0.05 * spacing * rng.standard_normal((n, 3))) % 1.0
+        tess = moved_tessellation(tess, y[tess.ids], comm)
+        ser = delaunay(y, box)
+        simp, img = tess.global_simplices(tess.owned)
+        assert np.array_equal(simp, ser.simplices) and np.array_equal(img, ser.images)
+    assert tess.mesh.tessellator.counts["kinetic"] == 4 and tess.mesh._wrap.any()
 
 
 def test_a_serial_run_never_imports_mpi4py():

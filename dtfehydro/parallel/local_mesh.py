@@ -1,0 +1,120 @@
+"""A rank's Delaunay tessellation of its held points, updated kinetically while the held set is fixed.
+
+The held points are the particles of the held cells with the periodic image of their cell
+(:meth:`~dtfehydro.parallel.halo.Halo.points`). They are tessellated as a *periodic* set in the *local box*,
+the bounding box of the held cells, with one fixed dummy point in every cell of it that is not held, so
+that no simplex spans an empty stretch. The serial machinery then builds the tessellation
+(:func:`~dtfehydro.mesh.tessellation.delaunay`) and, while the held set stays the same, updates it from step
+to step (:class:`~dtfehydro.mesh.tessellator.Tessellator`: kinetic flips in 3D, a rebuild otherwise), on
+the connectivity coordinates of the serial code.
+
+The local box's periodicity and the dummies are not the real box's: a simplex with a dummy vertex or one
+wrapped across a face of the local box is *foreign*. Any other simplex whose circumsphere lies in held
+cells is a simplex of the real tessellation: every real point inside the sphere is held, the points of the
+local set inside it are exactly those, and its emptiness was tested against them
+(docs/parallel.md §3).
+"""
+import numpy as np
+from numba import njit, prange
+
+from ..mesh.simplices import circumsphere
+from ..mesh.tessellator import Tessellator
+
+_DUMMY_SEED = 20030307  # the dummies' jitter (fixed: part of the algorithm)
+
+
+class LocalMesh:
+    """The held points of a region and their tessellation in the local box.
+
+    Parameters
+    ----------
+    halo : Halo
+        The held particles (``held["ids"]``, ``held["positions"]``).
+    region : Region
+        The held cells (with periodic images).
+    noise : ndarray (H, D)
+        The connectivity perturbation of every held particle (the serial rows), kept as ``particle_noise``.
+    """
+
+    def __init__(self, halo, region, noise):
+        self.held, self.img = halo.points(region.coords(region.codes))
+        self.box = region.box
+        cells = region.coords(region.codes)
+        first, last = cells.min(axis=0), cells.max(axis=0)
+        self.lo = first * region.width
+        self.side = (last - first + 1) * region.width
+        self.dummies = self._dummies(region, first, last)
+        self.particle_noise = noise
+        self.noise = np.concatenate([noise[self.held], np.zeros_like(self.dummies)])
+        self.tessellator = Tessellator(kinetic=True)
+
+    @staticmethod
+    def _dummies(region, first, last):
+        """One point per cell of the local box that is not held (cell centre, jittered by up to 1/4 cell)."""
+        axes = [np.arange(a, b + 1) for a, b in zip(first, last)]
+        every = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, len(first))
+        empty = every[~np.isin(region.encode(every), region.codes)]
+        jitter = np.random.default_rng(_DUMMY_SEED).uniform(-0.25, 0.25, size=empty.shape)
+        return (empty + 0.5 + jitter) * region.width
+
+    @property
+    def n_points(self):
+        """Held points (periodic images counted), dummies not counted."""
+        return len(self.held)
+
+    def tessellate(self, positions, home=None):
+        """Tessellate the held points at held ``positions`` (H, D), each particle's points shifted by ``home``
+        (H, D) boxes (default 0: continuous motion across the real box's faces).
+
+        Returns (simplices (M, D+1) into the points, dummies after the held ones; foreign (M,) bool); the
+        circumspheres of chosen simplices are :meth:`spheres`."""
+        img = self.img if home is None else self.img + home[self.held]
+        real = np.concatenate([positions[self.held] + img * self.box, self.dummies])
+        local = real - self.lo
+        wrap = np.floor(local / self.side)
+        local -= wrap * self.side
+        local = np.where(local >= self.side, local - self.side, local)  # round-off at the upper face
+        tess = self.tessellator(local, self.side, self.noise)
+        self._simplices, self._images, self._wrap = tess.simplices, tess.images, wrap.astype(np.int64)
+        self._real = real + self.noise
+        return tess.simplices, _foreign(tess.simplices, tess.images, self._wrap, len(self.held))
+
+    def spheres(self, rows):
+        """Circumcentres (K, D) and circumradii (K,) of simplices ``rows`` (K,) of the last :meth:`tessellate`,
+        from their connectivity coordinates in the real frame."""
+        return _circumspheres(self._real, self._simplices, self._images, self._wrap, self.side, rows)
+
+
+@njit(cache=True, parallel=True)
+def _foreign(simplices, images, wrap, n_held):
+    """Simplices with a dummy vertex (index >= n_held) or a vertex off its real place: local-box image
+    ``images`` other than the ``wrap`` of its point."""
+    m, k = simplices.shape
+    out = np.zeros(m, dtype=np.bool_)
+    for s in prange(m):
+        for a in range(k):
+            v = simplices[s, a]
+            if v >= n_held:
+                out[s] = True
+            for q in range(wrap.shape[1]):
+                if images[s, a, q] != wrap[v, q]:
+                    out[s] = True
+    return out
+
+
+@njit(cache=True, parallel=True)
+def _circumspheres(real, simplices, images, wrap, side, rows):
+    """:func:`~dtfehydro.mesh.simplices.circumsphere` of simplices ``rows``, vertex a of simplex s at
+    real[v] + (images[s, a] - wrap[v]) * side in the real frame (v = simplices[s, a])."""
+    k, d = simplices.shape[1], real.shape[1]
+    cen = np.empty((len(rows), d))
+    rad = np.empty(len(rows))
+    for r in prange(len(rows)):
+        s = rows[r]
+        x = np.empty((k, d))
+        for a in range(k):
+            v = simplices[s, a]
+            for q in range(d):
+                x[a, q] = real[v, q] + (images[s, a, q] - wrap[v, q]) * side[q]
+        rad[r] = circumsphere(x, np.zeros((k, d)), cen[r])
+    return cen, rad
