@@ -10,7 +10,7 @@ halos, minimum-image distances) cells are wrapped into [0, G).
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 _MAX_LEVEL = {1: 60, 2: 29, 3: 19}  # codes of [-G, 2G)^D must fit in an int64
 
@@ -85,14 +85,14 @@ def _covered(lo, hi, g, codes):
     return ok
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def _boxes_held(first, table, shape, lo, hi):
     """Is every cell of each box [lo, hi] (M, D) held? ``table`` (flattened, C order, ``shape``) counts the
     held cells c < t per axis of the bounding box from ``first``: a box's count is the alternating sum of
     the table at its 2^D corners (inclusion-exclusion)."""
     m, d = lo.shape
     ok = np.zeros(m, dtype=np.bool_)
-    for s in prange(m):
+    for s in range(m):
         size = 1
         inside = True
         for k in range(d):

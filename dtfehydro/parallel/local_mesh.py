@@ -15,7 +15,7 @@ local set inside it are exactly those, and its emptiness was tested against them
 (docs/parallel.md §3).
 """
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from ..mesh.simplices import circumsphere
 from ..mesh.tessellator import Tessellator
@@ -85,13 +85,13 @@ class LocalMesh:
         return _circumspheres(self._real, self._simplices, self._images, self._wrap, self.side, rows)
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def _foreign(simplices, images, wrap, n_held):
     """Simplices with a dummy vertex (index >= n_held) or a vertex off its real place: local-box image
     ``images`` other than the ``wrap`` of its point."""
     m, k = simplices.shape
     out = np.zeros(m, dtype=np.bool_)
-    for s in prange(m):
+    for s in range(m):
         for a in range(k):
             v = simplices[s, a]
             if v >= n_held:
@@ -102,19 +102,19 @@ def _foreign(simplices, images, wrap, n_held):
     return out
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def _circumspheres(real, simplices, images, wrap, side, rows):
     """:func:`~dtfehydro.mesh.simplices.circumsphere` of simplices ``rows``, vertex a of simplex s at
     real[v] + (images[s, a] - wrap[v]) * side in the real frame (v = simplices[s, a])."""
     k, d = simplices.shape[1], real.shape[1]
     cen = np.empty((len(rows), d))
     rad = np.empty(len(rows))
-    for r in prange(len(rows)):
+    x, cof = np.empty((k, d)), np.zeros((k, d))
+    for r in range(len(rows)):
         s = rows[r]
-        x = np.empty((k, d))
         for a in range(k):
             v = simplices[s, a]
             for q in range(d):
                 x[a, q] = real[v, q] + (images[s, a, q] - wrap[v, q]) * side[q]
-        rad[r] = circumsphere(x, np.zeros((k, d)), cen[r])
+        rad[r] = circumsphere(x, cof, cen[r])
     return cen, rad

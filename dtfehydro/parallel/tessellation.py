@@ -17,7 +17,7 @@ serial canonical order, so volumes and star sums repeat the serial floating-poin
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from ..mesh.ghosts import PERTURBATION
 from ..mesh.simplices import circumsphere, simplex_points, star_sum, vertex_stars
@@ -33,7 +33,6 @@ from .noise import perturbation_rows
 #: First halo reach per certified ring, in mean spacings beyond the cells of the rank's particles (measured
 #: on 32k Poisson points on 2 ranks: one round from 2.0 in 3D and 4.0 in 2D, whose spheres are larger).
 REACH = {2: 4.0, 3: 2.5}
-_CHUNK = 1024       # simplices per parallel work item
 _GROW = 1.25        # an uncertified sphere asks for the cells within 1.25 times its radius (+ one cell)
 _MAX_ROUNDS = 30
 
@@ -125,7 +124,7 @@ def _uncertified(region, spheres, foreign, slack):
     return ~covered | foreign, cen, rad
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def _serial_translate(simplices, held, img, positions, noise, box):
     """The translate the serial code keeps (circumcentre in the box) of simplices of points (held index
     ``held``, image ``img``), found from one translation-invariant representative so that every rank chooses
@@ -136,40 +135,38 @@ def _serial_translate(simplices, held, img, positions, noise, box):
     d = img.shape[1]
     out_id = np.empty((m, k), dtype=np.int64)
     out_img = np.empty((m, k, d), dtype=np.int8)
-    chunks = (m + _CHUNK - 1) // _CHUNK
-    wide = np.zeros(chunks, dtype=np.bool_)
-    for c in prange(chunks):
-        key, order = np.empty(k, dtype=np.int64), np.empty(k, dtype=np.int64)
-        rel = np.empty((k, d), dtype=np.int64)
-        x, cof, cen = np.empty((k, d)), np.zeros((k, d)), np.empty(d)
-        for s in range(c * _CHUNK, min(m, (c + 1) * _CHUNK)):
-            for a in range(k):
-                order[a] = a
-                p = simplices[s, a]
-                key[a] = held[p]
-                for q in range(d):
-                    key[a] = key[a] * 5 + img[p, q] + 2
-            for a in range(1, k):  # stable insertion sort of the k vertices by key
-                b = a
-                while b > 0 and key[order[b - 1]] > key[order[b]]:
-                    order[b - 1], order[b] = order[b], order[b - 1]
-                    b -= 1
-            low = simplices[s, order[0]]
-            for a in range(k):
-                p = simplices[s, order[a]]
-                h = held[p]
-                out_id[s, a] = h
-                for q in range(d):
-                    rel[a, q] = img[p, q] - img[low, q]
-                    x[a, q] = positions[h, q] + rel[a, q] * box[q] + noise[h, q]
-            circumsphere(x, cof, cen)
+    wide = False
+    key, order = np.empty(k, dtype=np.int64), np.empty(k, dtype=np.int64)
+    rel = np.empty((k, d), dtype=np.int64)
+    x, cof, cen = np.empty((k, d)), np.zeros((k, d)), np.empty(d)
+    for s in range(m):
+        for a in range(k):
+            order[a] = a
+            p = simplices[s, a]
+            key[a] = held[p]
             for q in range(d):
-                shift = np.int64(np.floor(cen[q] / box[q]))
-                for a in range(k):
-                    r = rel[a, q] - shift
-                    wide[c] |= r < -1 or r > 1
-                    out_img[s, a, q] = r
-    return out_id, out_img, wide.any()
+                key[a] = key[a] * 5 + img[p, q] + 2
+        for a in range(1, k):  # stable insertion sort of the k vertices by key
+            b = a
+            while b > 0 and key[order[b - 1]] > key[order[b]]:
+                order[b - 1], order[b] = order[b], order[b - 1]
+                b -= 1
+        low = simplices[s, order[0]]
+        for a in range(k):
+            p = simplices[s, order[a]]
+            h = held[p]
+            out_id[s, a] = h
+            for q in range(d):
+                rel[a, q] = img[p, q] - img[low, q]
+                x[a, q] = positions[h, q] + rel[a, q] * box[q] + noise[h, q]
+        circumsphere(x, cof, cen)
+        for q in range(d):
+            shift = np.int64(np.floor(cen[q] / box[q]))
+            for a in range(k):
+                r = rel[a, q] - shift
+                wide |= r < -1 or r > 1
+                out_img[s, a, q] = r
+    return out_id, out_img, wide
 
 
 @njit(cache=True)
