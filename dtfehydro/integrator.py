@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .parallel.reductions import index_sum
 from .periodic import wrap
 
 
@@ -82,14 +83,14 @@ class Integrator:
         Thermal conduction (:func:`dtfehydro.cooling.conduction.make_conduction`); None for none.
     particle_sum : callable, optional
         The sum over all particles of a per-particle array of the state (the radiated and injected energies);
-        default ``float(np.sum(values))``. A rank of a distributed run, whose state also holds halo copies,
-        sums its own particles across the ranks.
+        default :func:`~dtfehydro.parallel.reductions.index_sum` (in particle order). A rank of a distributed
+        run, whose state also holds halo copies, sums its own particles across the ranks in the same order.
     """
 
     def __init__(self, scheme, cfl=0.3, dt_min=1e-12, dt_max=np.inf, thermal=None, conduction=None,
                  particle_sum=None):
         self.scheme = scheme
-        self.particle_sum = particle_sum or (lambda values: float(np.sum(values)))
+        self.particle_sum = particle_sum or index_sum
         self.thermal = thermal
         self.conduction = conduction
         self.cfl = float(cfl)

@@ -27,7 +27,7 @@ from ..parallel.copies import HaloCopies
 from ..parallel.decomposition import check_rank_count
 from ..parallel.halo import Halo, largest_move
 from ..parallel.keys import cell_coords
-from ..parallel.reductions import serial_sum
+from ..parallel.reductions import ordered_sum
 from ..parallel.sph import support_error
 from ..parallel.tessellation import REACH, NotCertified, distributed_delaunay, moved_tessellation
 
@@ -50,8 +50,9 @@ class _Held:
         return self.origin
 
     def particle_sum(self, values):
-        """float(np.sum) of the serial array of every rank's own values (from held values (H,))."""
-        return serial_sum(values[self.own], self.ids[self.own], self.comm)
+        """The serial code's :func:`~dtfehydro.parallel.reductions.index_sum` of every rank's own values (from
+        held values (H,)): the ordered sum in increasing id."""
+        return ordered_sum(values[self.own], self.ids[self.own], self.comm)
 
 
 class HeldDTFE(_Held):

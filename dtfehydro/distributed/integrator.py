@@ -4,8 +4,9 @@ The rank's :class:`~dtfehydro.integrator.State` holds its own particles. Each st
 :class:`~dtfehydro.integrator.Integrator` advances a *local* state, the rank's held particles (own and
 halo copies, sorted by id), through :class:`~dtfehydro.distributed.scheme.SharedScheme`; then the own
 particles' new values go back to the rank's state. The global time step is the exact minimum over the
-ranks and the integrator's sums are the serial sums over every rank's particles
-(:func:`~dtfehydro.parallel.reductions.serial_sum`).
+ranks and the integrator's sums are the serial code's ordered sums over every rank's particles
+(:func:`~dtfehydro.parallel.reductions.ordered_sum`, in increasing id as the serial
+:func:`~dtfehydro.parallel.reductions.index_sum`).
 
 The held set is kept from step to step while it certifies the moved geometry (the step's second
 geometry is the next step's first, as in the serial integrator); when it no longer does, the particles

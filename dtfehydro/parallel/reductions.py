@@ -6,8 +6,9 @@ and adds them one after the other; the block partial sums go to rank 0, which ad
 and broadcasts the total. Where a particle lives never changes the order, so the result is independent of
 R and of the decomposition. Minima and maxima (the time step) are exact anyway (``comm.min``/``comm.max``).
 
-:func:`serial_sum` instead gives the bits of the serial code's ``np.sum`` over its arrays (the values
-gathered on rank 0 in id order), which a distributed run needs to repeat a serial run exactly.
+:func:`index_sum` is the same sum in one process over an array whose ids are its indices: the serial code
+takes its global sums with it (the energy budget, the flip relaxation's shares), so a run on R ranks repeats
+them bitwise without gathering N values on one rank.
 """
 import numpy as np
 from numba import njit
@@ -58,6 +59,15 @@ def ordered_sum(values, ids, comm):
     return float(total[0]) if v.ndim == 1 else total.reshape(v.shape[1:])
 
 
+def index_sum(values):
+    """:func:`ordered_sum` of ``values`` (N,) whose ids are 0..N-1 in array order, in this process: the same
+    bits as that sum over the same particles spread over any number of ranks."""
+    v = np.ascontiguousarray(values, dtype=np.float64).reshape(-1, 1)
+    _, partial = _segment_sums(np.arange(len(v), dtype=np.int64) // BLOCK, v)
+    total = _segment_sums(np.zeros(len(partial), dtype=np.int64), partial)[1]
+    return float(total[0, 0]) if len(total) else 0.0
+
+
 def gathered_by_id(ids, comm, *arrays):
     """Every rank's rows of the arrays, joined on rank 0 in increasing ``ids`` (the order of the serial
     arrays); None on the other ranks (collective)."""
@@ -67,12 +77,3 @@ def gathered_by_id(ids, comm, *arrays):
         return None
     order = np.argsort(all_ids, kind="stable")
     return [r[order] for r in rows]
-
-
-def serial_sum(values, ids, comm):
-    """``float(np.sum(v))`` of the serial array v of all ranks' values (N,) in increasing id: the same
-    floating-point operations as a one-rank run (numpy's pairwise sum over the array in id order), done on
-    rank 0 and broadcast (collective). Exact reproduction costs a gather of N values; :func:`ordered_sum`
-    is the scalable rank-count independent sum where the serial bits are not needed."""
-    joined = gathered_by_id(ids, comm, np.asarray(values, dtype=np.float64))
-    return comm.bcast(None if joined is None else float(np.sum(joined[0])))

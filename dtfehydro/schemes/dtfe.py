@@ -36,6 +36,7 @@ from ..estimators.kernels import neighbour_sphere_radius
 from ..mesh.simplices import simplex_sums, volume_gradients, volume_rates
 from ..mesh.tessellator import Tessellator
 from ..mesh.voronoi import VoronoiFaces
+from ..parallel.reductions import index_sum
 from ..parameters import Key, non_negative
 from .base import ForceTerms, HydroScheme
 from .conduction import face_conductances
@@ -76,9 +77,9 @@ class DTFEGeometry:
         return (self.W / (d + 1)) ** (1.0 / d)
 
     def total(self, values):
-        """The sum over all particles of values (N,), ``float(np.sum(values))``; on a rank of a distributed run
-        the same sum over every rank's particles (``particle_sum``)."""
-        return float(np.sum(values)) if self.particle_sum is None else self.particle_sum(values)
+        """The sum over all particles of values (N,) in particle order (:func:`~dtfehydro.parallel.reductions.
+        index_sum`); on a rank of a distributed run the same sum over every rank's particles (``particle_sum``)."""
+        return index_sum(values) if self.particle_sum is None else self.particle_sum(values)
 
 
 class DTFEScheme(HydroScheme):

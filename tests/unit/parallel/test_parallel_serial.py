@@ -19,7 +19,7 @@ from dtfehydro.parallel.dtfe import distributed_dtfe_density
 from dtfehydro.parallel.keys import cell_coords, interleave, key_range, morton_keys
 from dtfehydro.parallel.migration import distribute
 from dtfehydro.parallel.noise import perturbation_rows
-from dtfehydro.parallel.reductions import ordered_sum
+from dtfehydro.parallel.reductions import index_sum, ordered_sum
 from dtfehydro.parallel.sph import distributed_sph_density
 from dtfehydro.parallel.tessellation import REACH, distributed_delaunay, moved_tessellation
 
@@ -69,6 +69,15 @@ def test_ordered_sum_ignores_where_the_particles_are():
     total = ordered_sum(v, ids, SerialComm())
     assert np.array_equal(total, ordered_sum(v[::-1], ids[::-1], SerialComm()))
     assert np.allclose(total, v.sum(axis=0), rtol=1e-12)
+
+
+def test_the_serial_index_sum_is_the_ordered_sum():
+    rng = np.random.default_rng(6)
+    v = rng.standard_normal(5000) * rng.uniform(1.0, 1e6, 5000)
+    ids = np.arange(5000)
+    assert index_sum(v) == ordered_sum(v, ids, SerialComm()) == ordered_sum(v[::-1], ids[::-1], SerialComm())
+    assert index_sum(v) != float(np.sum(v)) and np.isclose(index_sum(v), np.sum(v), rtol=1e-12)
+    assert index_sum(v[:0]) == 0.0
 
 
 @pytest.mark.parametrize("dim", [2, 3])
