@@ -193,12 +193,22 @@ class Region:
 
     def dilated(self, coords, reach):
         """Sorted unique codes of the cells within ``reach`` (a length) of cells ``coords`` (K, D) along every
-        axis, one axis at a time."""
+        axis: a box dilation, done on a dense grid over the cells' bounding box one axis at a time (a sliding
+        window from cumulative sums), then wrapped or clipped by :meth:`encode`."""
         codes = np.unique(self.encode(coords))
+        cells = self.coords(codes[codes >= 0])
+        if not len(cells):
+            return codes[:0]
+        layers = np.array([math.ceil(reach / w) for w in self.width], dtype=np.int64)
+        first = cells.min(axis=0) - layers
+        grid = np.zeros(tuple(cells.max(axis=0) + layers - first + 1), dtype=bool)
+        grid[tuple((cells - first).T)] = True
         for k in range(self.dim):
-            layers = math.ceil(reach / self.width[k])
-            steps = np.arange(-layers, layers + 1)
-            c = np.repeat(self.coords(codes[codes >= 0]), len(steps), axis=0)
-            c[:, k] += np.tile(steps, len(c) // len(steps))
-            codes = np.unique(self.encode(c))
+            pad = [(0, 0)] * self.dim
+            pad[k] = (layers[k] + 1, layers[k])
+            total = np.cumsum(np.pad(grid, pad).astype(np.int32), axis=k)
+            upper = np.take(total, np.arange(2 * layers[k] + 1, total.shape[k]), axis=k)
+            lower = np.take(total, np.arange(0, total.shape[k] - 2 * layers[k] - 1), axis=k)
+            grid = upper > lower
+        codes = np.unique(self.encode(np.argwhere(grid) + first))
         return codes[codes >= 0]
