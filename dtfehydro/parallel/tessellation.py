@@ -275,7 +275,7 @@ def _certified(halo, region, n, comm, rings, want, moved, origin, home=None, mes
     for rounds in range(1, _MAX_ROUNDS + 1):
         if want is not None:
             new = region.add(want)
-            halo.import_cells(np.unique(region.coords(new) % region.g, axis=0))
+            halo.import_cells(region.coords(new) % region.g)  # import_cells takes each cell once
             mesh = LocalMesh(halo, region, perturbation_rows(halo.held["ids"], n, b))
         simp, foreign = mesh.tessellate(halo.held["positions"], home)
         held = mesh.held
