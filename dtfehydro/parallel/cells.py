@@ -158,10 +158,10 @@ class Region:
         """Does the region hold every cell that each ball (centre, radius) meets?"""
         lo, hi = self.ball_boxes(centres, radii)
         if self.images:
-            return self._box_held(lo, hi)
+            return self.boxes_held(lo, hi)
         return _covered(lo, np.minimum(hi, lo + self.g - 1), self.g, self.codes)
 
-    def _box_held(self, lo, hi):
+    def boxes_held(self, lo, hi):
         """Are all cells of each box [lo, hi] (M, D) held? From the held-cell counts of boxes by inclusion-
         exclusion over a summed table on the bounding box of the cells (images: no wrapping)."""
         if self._table is None:

@@ -10,9 +10,8 @@ the connectivity coordinates of the serial code.
 
 The local box's periodicity and the dummies are not the real box's: a simplex with a dummy vertex or one
 wrapped across a face of the local box is *foreign*. Any other simplex whose circumsphere lies in held
-cells is a simplex of the real tessellation: every real point inside the sphere is held, the points of the
-local set inside it are exactly those, and its emptiness was tested against them
-(docs/parallel.md §3).
+cells is a simplex of the real tessellation: every real point inside the sphere is a point of the local set
+at its real place, and the sphere is empty of the local set (docs/parallel.md §3).
 """
 import numpy as np
 from numba import njit
@@ -73,7 +72,13 @@ class LocalMesh:
         local = real - self.lo
         wrap = np.floor(local / self.side)
         local -= wrap * self.side
-        local = np.where(local >= self.side, local - self.side, local)  # round-off at the upper face
+        for k, side in enumerate(self.side):  # round-off can leave a point just outside [0, side)
+            over, under = local[:, k] >= side, local[:, k] < 0.0
+            local[over, k] -= side
+            wrap[over, k] += 1.0
+            local[under, k] += side
+            wrap[under, k] -= 1.0
+        local = np.minimum(local, np.nextafter(self.side, 0.0))
         tess = self.tessellator(local, self.side, self.noise)
         self._simplices, self._images, self._wrap = tess.simplices, tess.images, wrap.astype(np.int64)
         self._real = real + self.noise

@@ -107,7 +107,7 @@ def test_held_boxes_from_the_summed_table():
         lo[:1000] = region.coords(region.codes)[rng.integers(0, len(region.codes), 1000)]  # boxes at held cells
         hi = lo + rng.integers(0, 3, size=lo.shape)
         brute = [all(c in held for c in itertools.product(*map(range, a, b + 1))) for a, b in zip(lo, hi)]
-        got = region._box_held(lo, hi)
+        got = region.boxes_held(lo, hi)
         assert got.sum() > 50 and np.array_equal(got, brute)
 
 
