@@ -10,6 +10,7 @@ from scipy.spatial import Delaunay, cKDTree
 from ..estimators.dtfe import contiguous_volumes, dtfe_density, dtfe_slice
 from ..estimators.kernels import neighbour_number
 from ..estimators.sph import smoothing_lengths, sph_density, sph_gather_density
+from ..mesh.bowyer_watson import morton_order
 from ..mesh.ghosts import ghost_images
 from ..mesh.simplices import simplex_volumes
 from ..mesh.tessellation import delaunay
@@ -41,14 +42,18 @@ def bench_density(n, dim, seed=0, npix=256, repeat=3):
     sph_density(rng.random((200, dim)), 1.0, box)
     t = StageTimer()
     spacing = (1.0 / n) ** (1.0 / dim)
-    t("ghosts", ghost_images, x, box, np.full(dim, 1.9 * spacing))
-    tess_q = t("triangulation, qhull backend", delaunay, x, box, backend="qhull")
-    tess = t("triangulation, bowyer-watson", delaunay, x, box, backend="bowyer-watson")
-    vol_w = t("volumes W_i", contiguous_volumes, tess, x)
-    rho = t("densities", lambda: (dim + 1) * m / vol_w)
+    order = t("Morton order (dtfe_density numbers the points along the curve)", morton_order, x)
+    xs = x[order]
+    t("ghosts", ghost_images, xs, box, np.full(dim, 1.9 * spacing))
+    tess_q = t("triangulation, qhull backend", delaunay, xs, box, backend="qhull")
+    tess = t("triangulation, bowyer-watson", delaunay, xs, box, backend="bowyer-watson")
+    vol_w = t("volumes W_i", contiguous_volumes, tess, xs)
+    rho_s = t("densities", lambda: (dim + 1) * m[order] / vol_w)
+    rho = np.empty(n)
+    rho[order] = rho_s
     if dim >= 2:
         t("point-location mesh (on demand)", tess.location_mesh)
-        t(f"slice interpolation {npix}x{npix}", dtfe_slice, x, m, box, npix=npix, tess=tess, density=rho)
+        t(f"slice interpolation {npix}x{npix}", dtfe_slice, xs, m[order], box, npix=npix, tess=tess, density=rho_s)
     t("SPH neighbour search", smoothing_lengths, x, box)
     t("SPH density", sph_density, x, m, box)
     pipeline, rho_p = _best(repeat, dtfe_density, x, m, box)
