@@ -45,8 +45,8 @@ def dtfe_density(positions, masses, box=None, *, tess=None):
         The densities.
 
     Without ``tess`` the particles are tessellated renumbered along a Morton curve, so that the loops over
-    simplices read memory nearly in order (8 % faster at 256k random points); the densities are those of
-    the same tessellation, up to the order of the floating-point sums.
+    simplices read memory nearly in order (about 6 % faster at 256k random points, alternating runs); the
+    densities are those of the same tessellation, up to the order of the floating-point sums.
     """
     x, m, b = check_particles(positions, masses, box)
     if tess is not None:
