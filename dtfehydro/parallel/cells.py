@@ -5,7 +5,8 @@ mean spacing per cell). A :class:`Region` is a set of cells; a rank that importe
 particle in it, so any ball inside the region's cells has all its particles on the rank. With
 ``images=True`` (Delaunay halos) the cells carry a periodic image: coordinates in [-G, 2G) per axis, the
 cell c holding the particles of cell c mod G shifted by floor(c / G) boxes. With ``images=False`` (SPH
-halos, minimum-image distances) cells are wrapped into [0, G).
+halos, minimum-image distances) cells are wrapped into [0, G). Whether a ball's cells are all held is one
+look-up in a summed table of the held cells (:meth:`Region.boxes_held`), O(2^D) per ball.
 """
 import math
 
@@ -66,23 +67,6 @@ def _box_codes(lo, hi, g, wrap, count_only, out):
                 out[n] = _code(c, g)
             n += 1
     return n
-
-
-@njit(cache=True)
-def _covered(lo, hi, g, codes):
-    """Is every cell of each box [lo, hi] (M, D), wrapped into the grid, among the sorted codes?"""
-    m, d = lo.shape
-    ok = np.ones(m, dtype=np.bool_)
-    c = np.empty(d, dtype=np.int64)
-    for s in range(m):
-        for t in range(_box_size(lo, hi, s)):
-            _cell_of_box(lo, hi, s, t, g, True, c)
-            code = _code(c, g)
-            j = np.searchsorted(codes, code)
-            if code < 0 or j == codes.shape[0] or codes[j] != code:
-                ok[s] = False
-                break
-    return ok
 
 
 @njit(cache=True)
@@ -157,22 +141,50 @@ class Region:
     def covers(self, centres, radii):
         """Does the region hold every cell that each ball (centre, radius) meets?"""
         lo, hi = self.ball_boxes(centres, radii)
-        if self.images:
-            return self.boxes_held(lo, hi)
-        return _covered(lo, np.minimum(hi, lo + self.g - 1), self.g, self.codes)
+        if not self.images:
+            hi = np.minimum(hi, lo + self.g - 1)
+        return self.boxes_held(lo, hi)
 
     def boxes_held(self, lo, hi):
         """Are all cells of each box [lo, hi] (M, D) held? From the held-cell counts of boxes by inclusion-
-        exclusion over a summed table on the bounding box of the cells (images: no wrapping)."""
+        exclusion over a summed table of the held cells (:meth:`_summed_table`), O(2^D) per box."""
         if self._table is None:
-            cells = self.coords(self.codes)
-            first = cells.min(axis=0) if len(cells) else np.zeros(self.dim, dtype=np.int64)
-            held = np.zeros(tuple(cells.max(axis=0) - first + 2) if len(cells) else (1,) * self.dim, dtype=np.int32)
-            held[tuple((cells - first + 1).T)] = 1
+            self._table = self._summed_table()
+        start, table, shape = self._table
+        if not self.images:  # into the frame of the table: from its start, modulo the grid
+            width = hi - lo
+            lo = (lo - start) % self.g
+            hi, start = lo + width, np.zeros_like(start)
+        return _boxes_held(start, table, shape, lo, hi)
+
+    def _summed_table(self):
+        """(first cell, summed table (flattened), its shape). With images, the table covers the bounding box of
+        the held cells. Without (cells wrapped into the grid), each axis is unwrapped after the widest run of
+        cells not held, and an axis whose every cell is held is laid out twice, so that any box of at most G
+        cells per axis lies in the table without wrapping."""
+        cells = self.coords(self.codes)
+        if not len(cells):
+            return np.zeros(self.dim, dtype=np.int64), np.zeros(1, dtype=np.int32), np.ones(self.dim, dtype=np.int64)
+        if self.images:
+            start = cells.min(axis=0)
+            frame, length = cells - start, cells.max(axis=0) - start + 1
+        else:
+            start, length = np.zeros(self.dim, dtype=np.int64), np.zeros(self.dim, dtype=np.int64)
             for k in range(self.dim):
-                held = np.cumsum(held, axis=k, dtype=np.int32)
-            self._table = (first, held.ravel(), np.array(held.shape, dtype=np.int64))
-        return _boxes_held(*self._table, lo, hi)
+                occupied = np.unique(cells[:, k])
+                gaps = np.diff(np.append(occupied, occupied[0] + self.g)) - 1  # cells not held after each
+                widest = int(np.argmax(gaps))
+                start[k] = (occupied[widest] + gaps[widest] + 1) % self.g
+                length[k] = self.g - gaps[widest] if gaps[widest] > 0 else 2 * self.g
+            frame = (cells - start) % self.g
+            for k in range(self.dim):
+                if length[k] == 2 * self.g:
+                    frame = np.concatenate([frame, frame + np.eye(self.dim, dtype=np.int64)[k] * self.g])
+        held = np.zeros(tuple(length + 1), dtype=np.int32)
+        held[tuple((frame + 1).T)] = 1
+        for k in range(self.dim):
+            held = np.cumsum(held, axis=k, dtype=np.int32)
+        return start, held.ravel(), np.array(held.shape, dtype=np.int64)
 
     def add(self, codes):
         """Add cells; returns the codes that were new."""

@@ -97,18 +97,31 @@ def test_one_rank_is_the_serial_code(dim):
     assert np.array_equal(h, h_s[parts["ids"]]) and np.array_equal(rho_sph, rho_s[parts["ids"]])
 
 
-def test_held_boxes_from_the_summed_table():
+@pytest.mark.parametrize("images", [True, False])
+def test_held_boxes_from_the_summed_table(images):
+    """Box coverage by the summed table against a check of every cell: with images (Delaunay halos) and
+    wrapped (SPH halos: a slab wrapping around the first axis, a random set, every cell)."""
     rng = np.random.default_rng(3)
     for dim in (2, 3):
-        region = Region(np.ones(dim), 3, images=True)
-        region.add(np.unique(region.encode(rng.integers(-3, region.g + 3, size=(60 * dim**2, dim)))))
-        held = set(map(tuple, region.coords(region.codes)))
-        lo = rng.integers(-region.g - 1, 2 * region.g, size=(3000, dim))
-        lo[:1000] = region.coords(region.codes)[rng.integers(0, len(region.codes), 1000)]  # boxes at held cells
-        hi = lo + rng.integers(0, 3, size=lo.shape)
-        brute = [all(c in held for c in itertools.product(*map(range, a, b + 1))) for a, b in zip(lo, hi)]
-        got = region.boxes_held(lo, hi)
-        assert got.sum() > 50 and np.array_equal(got, brute)
+        region = Region(np.ones(dim), 3, images=images)
+        g = region.g
+        for kind in ("slab", "random", "all"):
+            if images and kind != "random":
+                continue
+            cells = {"slab": lambda: np.array(list(itertools.product([g - 2, g - 1, 0, 1], *[range(g)] * (dim - 1)))),
+                     "random": lambda: rng.integers(-3 if images else 0, g + 3 if images else g,
+                                                    size=(60 * dim**2, dim)),
+                     "all": lambda: np.array(list(itertools.product(*[range(g)] * dim)))}[kind]()
+            region = Region(np.ones(dim), 3, images=images)
+            region.add(np.unique(region.encode(cells)))
+            held = set(map(tuple, region.coords(region.codes)))
+            lo = rng.integers(-g - 1, 2 * g, size=(3000, dim))
+            lo[:1000] = region.coords(region.codes)[rng.integers(0, len(region.codes), 1000)]  # at held cells
+            hi = lo + rng.integers(0, 3, size=lo.shape)
+            wrap = (lambda c: c) if images else (lambda c: tuple(np.mod(c, g)))
+            brute = [all(wrap(c) in held for c in itertools.product(*map(range, a, b + 1))) for a, b in zip(lo, hi)]
+            got = region.boxes_held(lo, hi)
+            assert got.sum() > 50 and np.array_equal(got, brute), (dim, kind)
 
 
 def test_the_held_tessellation_follows_the_particles_kinetically():
