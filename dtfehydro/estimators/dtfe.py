@@ -52,13 +52,14 @@ def dtfe_density(positions, masses, box=None, *, tess=None):
     if tess is not None:
         return (tess.dim + 1) * m / contiguous_volumes(tess, x)
     order = morton_order(x)
+    xs = x[order]
     try:
-        tess = delaunay(x[order], b, check=False)
-    except ValueError:  # the same error in the caller's numbering (it names particles)
-        tess = delaunay(x, b, check=False)
-        return (tess.dim + 1) * m / contiguous_volumes(tess, x)
+        tess = delaunay(xs, b, check=False)
+    except ValueError:
+        delaunay(x, b, check=False)  # raises the same error, naming particles in the caller's numbering
+        raise
     rho = np.empty(len(x))
-    rho[order] = (tess.dim + 1) * m[order] / contiguous_volumes(tess, x[order])
+    rho[order] = (tess.dim + 1) * m[order] / contiguous_volumes(tess, xs)
     return rho
 
 

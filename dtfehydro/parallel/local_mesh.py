@@ -36,9 +36,9 @@ class LocalMesh:
     """
 
     def __init__(self, halo, region, noise):
-        self.held, self.img = halo.points(region.coords(region.codes))
-        self.box = region.box
         cells = region.coords(region.codes)
+        self.held, self.img = halo.points(cells)
+        self.box = region.box
         first, last = cells.min(axis=0), cells.max(axis=0)
         self.lo = first * region.width
         self.side = (last - first + 1) * region.width
@@ -66,9 +66,9 @@ class LocalMesh:
         (H, D) boxes (default 0: continuous motion across the real box's faces).
 
         Returns (simplices (M, D+1) into the points, dummies after the held ones; foreign (M,) bool); the
-        circumspheres of chosen simplices are :meth:`spheres`."""
-        img = self.img if home is None else self.img + home[self.held]
-        real = np.concatenate([positions[self.held] + img * self.box, self.dummies])
+        circumspheres of chosen simplices are :meth:`spheres`, the points' periodic images ``point_images``."""
+        self.point_images = self.img.astype(np.int64) if home is None else self.img + home[self.held]
+        real = np.concatenate([positions[self.held] + self.point_images * self.box, self.dummies])
         local = real - self.lo
         wrap = np.floor(local / self.side)
         local -= wrap * self.side

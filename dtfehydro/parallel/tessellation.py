@@ -8,8 +8,8 @@ the region (then its emptiness was tested against every particle image that coul
 not foreign to the real box (no dummy vertex, not wrapped across the local box). The simplices needed are
 those incident to the *centres*: ring 1 the real copies of the rank's particles, ring r+1 every vertex of
 a simplex incident to ring r. Until all of them are certified on every rank, the region grows by the cells
-that the uncertified spheres reach and the triangulation is redone. A certified simplex is a simplex of the serial
-tessellation and a centre's certified star is its whole star, so the union over ranks is exact.
+that the uncertified spheres reach and the triangulation is redone. A certified simplex is a simplex of the
+serial tessellation and a centre's certified star is its whole star, so the union over ranks is exact.
 
 Every simplex is then moved to the serial code's translate (circumcentre in the box) and sorted in the
 serial canonical order, so volumes and star sums repeat the serial floating-point operations.
@@ -292,8 +292,8 @@ def _certified(halo, region, n, comm, rings, want, moved, origin, home=None, mes
     else:
         raise ValueError(f"the halo could not be certified in {_MAX_ROUNDS} rounds (too few particles for "
                          f"{comm.size} ranks, or an extremely clustered set)")
-    img = mesh.img.astype(np.int64) if home is None else mesh.img + home[held]
-    s, images, sring = _canonical_set(simp[need], ring[need], held, img, halo, mesh.particle_noise, b, comm)
+    s, images, sring = _canonical_set(simp[need], ring[need], held, mesh.point_images, halo, mesh.particle_noise,
+                                      b, comm)
     complete = np.zeros(len(halo.held["ids"]), dtype=bool)
     complete[held[last[:len(held)]]] = True
     return DistributedTessellation(d, n, b, comm.rank, halo.held["ids"], halo.held["positions"],
