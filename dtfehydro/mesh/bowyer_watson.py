@@ -17,7 +17,6 @@ so near the convex hull the result can miss hull simplices whose circumsphere re
 every simplex whose circumsphere is small compared with the set (all that the periodic ghost scheme of
 :mod:`dtfehydro.mesh.tessellation` keeps) is exactly Qhull's.
 """
-from collections import namedtuple
 from fractions import Fraction
 
 import numpy as np
@@ -80,41 +79,6 @@ def _vid(verts, t, k, j, e):
     return e if k == j else verts[t, k]
 
 
-@njit(cache=True)
-def orient(p, i0, i1, i2, i3):
-    """Sign of det[x_k - x_0] of the points p[i0], ..., p[iD] (i3 unused in 2D)."""
-    d = p.shape[1]
-    if d == 2:
-        ax, ay = p[i1, 0] - p[i0, 0], p[i1, 1] - p[i0, 1]
-        bx, by = p[i2, 0] - p[i0, 0], p[i2, 1] - p[i0, 1]
-        det = ax * by - ay * bx
-        bound = _O2_BOUND * (abs(ax * by) + abs(ay * bx))
-        if det > bound:
-            return 1
-        if det < -bound:
-            return -1
-        return _exact(p, np.array([i0, i1, i2]), False)
-    a0, a1, a2 = p[i1, 0] - p[i0, 0], p[i1, 1] - p[i0, 1], p[i1, 2] - p[i0, 2]
-    b0, b1, b2 = p[i2, 0] - p[i0, 0], p[i2, 1] - p[i0, 1], p[i2, 2] - p[i0, 2]
-    c0, c1, c2 = p[i3, 0] - p[i0, 0], p[i3, 1] - p[i0, 1], p[i3, 2] - p[i0, 2]
-    det = a0 * (b1 * c2 - b2 * c1) + a1 * (b2 * c0 - b0 * c2) + a2 * (b0 * c1 - b1 * c0)
-    bound = _O3_BOUND * (abs(a0) * (abs(b1 * c2) + abs(b2 * c1)) + abs(a1) * (abs(b2 * c0) + abs(b0 * c2))
-                         + abs(a2) * (abs(b0 * c1) + abs(b1 * c0)))
-    if det > bound:
-        return 1
-    if det < -bound:
-        return -1
-    return _exact(p, np.array([i0, i1, i2, i3]), False)
-
-
-@njit(cache=True, inline="always")
-def _orient(p, verts, t, j, e):
-    """orient() of simplex t (vertex ids verts[t]), its vertex j replaced by point e (j = -1: the
-    simplex itself). All simplices are kept positively oriented."""
-    i3 = _vid(verts, t, 3, j, e) if p.shape[1] == 3 else 0
-    return orient(p, _vid(verts, t, 0, j, e), _vid(verts, t, 1, j, e), _vid(verts, t, 2, j, e), i3)
-
-
 @njit(cache=True, inline="always")
 def _det3(a0, a1, a2, b0, b1, b2, c0, c1, c2):
     return a0 * (b1 * c2 - b2 * c1) + a1 * (b2 * c0 - b0 * c2) + a2 * (b0 * c1 - b1 * c0)
@@ -128,38 +92,58 @@ def _perm3(a0, a1, a2, b0, b1, b2, c0, c1, c2):
 
 
 @njit(cache=True, inline="always")
-def _conflict(p, verts, t, e):
-    """in_sphere() of point e and the simplex t (vertex ids verts[t])."""
-    return in_sphere(p, e, verts[t, 0], verts[t, 1], verts[t, 2], verts[t, 3] if p.shape[1] == 3 else 0)
+def orient_filtered(p, i0, i1, i2, i3):
+    """Sign of det[x_k - x_0] of the points p[i0], ..., p[iD] (i3 unused in 2D) when its floating-point
+    value is certain, else 0.
+
+    The filters use no call and no array of their own, so numba keeps no reference count on p when they
+    are inlined into a loop; the hot loops call the exact fallback themselves, only when this returns 0."""
+    if p.shape[1] == 2:
+        ax, ay = p[i1, 0] - p[i0, 0], p[i1, 1] - p[i0, 1]
+        bx, by = p[i2, 0] - p[i0, 0], p[i2, 1] - p[i0, 1]
+        det = ax * by - ay * bx
+        bound = _O2_BOUND * (abs(ax * by) + abs(ay * bx))
+    else:
+        a0, a1, a2 = p[i1, 0] - p[i0, 0], p[i1, 1] - p[i0, 1], p[i1, 2] - p[i0, 2]
+        b0, b1, b2 = p[i2, 0] - p[i0, 0], p[i2, 1] - p[i0, 1], p[i2, 2] - p[i0, 2]
+        c0, c1, c2 = p[i3, 0] - p[i0, 0], p[i3, 1] - p[i0, 1], p[i3, 2] - p[i0, 2]
+        det = _det3(a0, a1, a2, b0, b1, b2, c0, c1, c2)
+        bound = _O3_BOUND * _perm3(a0, a1, a2, b0, b1, b2, c0, c1, c2)
+    return 1 if det > bound else (-1 if det < -bound else 0)
 
 
 @njit(cache=True)
-def in_sphere(p, e, v0, v1, v2, v3):
-    """True if p[e] lies strictly inside the circumsphere of the positively oriented simplex
-    p[v0], ..., p[vD] (v3 unused in 2D).
+def orient(p, i0, i1, i2, i3):
+    """Sign of det[x_k - x_0] of the points p[i0], ..., p[iD] (i3 unused in 2D), exact."""
+    s = orient_filtered(p, i0, i1, i2, i3)
+    if s == 0:
+        if p.shape[1] == 2:
+            s = _exact(p, np.array([i0, i1, i2], dtype=np.int64), False)
+        else:
+            s = _exact(p, np.array([i0, i1, i2, i3], dtype=np.int64), False)
+    return s
 
-    Two filters before the exact sign: a cheap bound from the largest coordinate differences (the
-    permanent is at most 12 M^2 mx my in 2D, 72 M^2 mx my mz in 3D, M = max(mx, my, mz)), then
-    Shewchuk's bound from the permanent itself.
-    """
-    d = p.shape[1]
-    if d == 2:
+
+@njit(cache=True, inline="always")
+def in_sphere_filtered(p, e, v0, v1, v2, v3):
+    """1 if p[e] lies strictly inside the circumsphere of the positively oriented simplex p[v0], ..., p[vD]
+    (v3 unused in 2D), -1 if outside, 0 when the floating-point sign is uncertain (see orient_filtered).
+
+    Two filters: a cheap bound from the largest coordinate differences (the permanent is at most
+    12 M^2 mx my in 2D, 72 M^2 mx my mz in 3D, M = max(mx, my, mz)), then Shewchuk's bound from the
+    permanent itself."""
+    if p.shape[1] == 2:
         ax, ay = p[v0, 0] - p[e, 0], p[v0, 1] - p[e, 1]
         bx, by = p[v1, 0] - p[e, 0], p[v1, 1] - p[e, 1]
         cx, cy = p[v2, 0] - p[e, 0], p[v2, 1] - p[e, 1]
         al, bl, cl = ax * ax + ay * ay, bx * bx + by * by, cx * cx + cy * cy
-        det = _det3(ax, ay, al, bx, by, bl, cx, cy, cl)
+        det = -_det3(ax, ay, al, bx, by, bl, cx, cy, cl)  # positive inside in 2D: the 3D sign from here
         mx = max(abs(ax), abs(bx), abs(cx))
         my = max(abs(ay), abs(by), abs(cy))
         mm = max(mx, my)
         bound = 2.0 * _IC_BOUND * 12.0 * mm * mm * mx * my
         if abs(det) <= bound:
             bound = _IC_BOUND * _perm3(ax, ay, al, bx, by, bl, cx, cy, cl)
-        if det > bound:  # 2D: positive = inside
-            return True
-        if det < -bound:
-            return False
-        ids = np.array([e, v0, v1, v2])
     else:
         ax, ay, az = p[v0, 0] - p[e, 0], p[v0, 1] - p[e, 1], p[v0, 2] - p[e, 2]
         bx, by, bz = p[v1, 0] - p[e, 0], p[v1, 1] - p[e, 1], p[v1, 2] - p[e, 2]
@@ -182,12 +166,36 @@ def in_sphere(p, e, v0, v1, v2, v3):
                                  + bl * _perm3(cx, cy, cz, dx, dy, dz, ax, ay, az)
                                  + cl * _perm3(dx, dy, dz, ax, ay, az, bx, by, bz)
                                  + dl * _perm3(ax, ay, az, bx, by, bz, cx, cy, cz))
-        if det < -bound:  # 3D: negative = inside
-            return True
-        if det > bound:
-            return False
-        ids = np.array([e, v0, v1, v2, v3])
-    return _exact(p, ids, True) * (1 if d == 2 else -1) > 0
+    return 1 if det < -bound else (-1 if det > bound else 0)  # 3D: negative = inside
+
+
+@njit(cache=True)
+def in_sphere(p, e, v0, v1, v2, v3):
+    """True if p[e] lies strictly inside the circumsphere of the positively oriented simplex
+    p[v0], ..., p[vD] (v3 unused in 2D), exact."""
+    s = in_sphere_filtered(p, e, v0, v1, v2, v3)
+    if s == 0:
+        if p.shape[1] == 2:
+            s = _exact(p, np.array([e, v0, v1, v2], dtype=np.int64), True)
+        else:
+            s = -_exact(p, np.array([e, v0, v1, v2, v3], dtype=np.int64), True)
+    return s > 0
+
+
+@njit(cache=True, inline="always")
+def _face_ids(verts, t, j, e):
+    """The vertex ids of simplex t with its vertex j replaced by point e (j = -1: the simplex itself);
+    the fourth is 0 in 2D."""
+    return (_vid(verts, t, 0, j, e), _vid(verts, t, 1, j, e), _vid(verts, t, 2, j, e),
+            _vid(verts, t, 3, j, e) if verts.shape[1] == 4 else 0)
+
+
+@njit(cache=True, inline="always")
+def _orient(p, verts, t, j, e):
+    """orient() of simplex t (vertex ids verts[t]), its vertex j replaced by point e (j = -1: the
+    simplex itself). All simplices are kept positively oriented."""
+    i0, i1, i2, i3 = _face_ids(verts, t, j, e)
+    return orient(p, i0, i1, i2, i3)
 
 
 # ----------------------------------------------------------------------------------------- the algorithm
@@ -216,13 +224,15 @@ def _morton_keys(q, bits):
     return key
 
 
-# The triangulation under construction: vertex ids and neighbours of every simplex slot (-1: none), the
-# insertion at which each slot was last tested, cavity marks and the stack of free slots.
-Triangulation = namedtuple("Triangulation", ["verts", "nbrs", "stamp", "in_cavity", "free"])
-# One insertion's cavity: its simplices, its boundary faces (simplex, slot) and the new simplex on each face.
-Cavity = namedtuple("Cavity", ["simplices", "face_simplex", "face_slot", "new"])
-# Open-addressing hash table of the faces through the inserted point: key, simplex * (D+1) + slot, stamp.
-FaceTable = namedtuple("FaceTable", ["key", "value", "stamp"])
+# The triangulation under construction lives in flat arrays that the insertion loop indexes but never
+# replaces, so numba keeps no reference counts on them inside the loop (when they travelled in tuples and
+# were regrown in place, the counting took half the time). An insertion that would overflow an array stops
+# the loop before it changes anything; insert_points enlarges that array and resumes.
+#   verts, nbrs (slots, D+1): vertex ids and neighbours of every simplex slot (-1: none); stamp: the
+#   insertion at which each slot was last tested; in_cavity: cavity marks; free: the stack of free slots.
+#   cavity: one insertion's simplices; faces (F, 3): its boundary faces (simplex, slot) and the new simplex
+#   on each; hkey, hval, hstamp: the open-addressing table of the faces through the inserted point.
+_SHORT_CAVITY, _SHORT_FACES, _SHORT_SIMPLICES, _SHORT_TABLE = 0, 1, 2, 3
 
 
 @njit(cache=True)
@@ -232,25 +242,10 @@ def _grow(a, cap):
     return out
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _doubled(a):
     """a followed by as many uninitialised entries."""
     return np.concatenate((a, np.empty(a.shape[0], dtype=a.dtype)))
-
-
-@njit(cache=True)
-def _initial_triangulation(p, n):
-    """Storage for the insertion of n points, holding the positively oriented initial simplex p[n:]."""
-    d = p.shape[1]
-    k = d + 1
-    cap = 8 * n + 64 if d == 3 else 3 * n + 64
-    tri = Triangulation(np.full((cap, k), -1, dtype=np.int32), np.full((cap, k), -1, dtype=np.int32),
-                        np.zeros(cap, dtype=np.int64), np.zeros(cap, dtype=np.bool_), np.empty(cap, dtype=np.int64))
-    for j in range(k):
-        tri.verts[0, j] = n + j
-    if _orient(p, tri.verts, 0, -1, 0) < 0:
-        tri.verts[0, 0], tri.verts[0, 1] = tri.verts[0, 1], tri.verts[0, 0]
-    return tri
 
 
 @njit(cache=True, inline="always")
@@ -263,7 +258,11 @@ def _locate(p, verts, nbrs, t, e):
         moved = False
         for jj in range(k):
             j = (jj + steps) % k
-            if _orient(p, verts, t, j, e) < 0:  # e lies beyond the face opposite vertex j
+            i0, i1, i2, i3 = _face_ids(verts, t, j, e)
+            s = orient_filtered(p, i0, i1, i2, i3)
+            if s == 0:
+                s = orient(p, i0, i1, i2, i3)
+            if s < 0:  # e lies beyond the face opposite vertex j
                 t = nbrs[t, j]
                 moved = True
                 break
@@ -273,76 +272,69 @@ def _locate(p, verts, nbrs, t, e):
 
 
 @njit(cache=True, inline="always")
-def _cavity(p, tri, cav, t, e, tag):
-    """The simplices whose circumsphere holds point e, by a search over neighbours from simplex t, which
-    contains it, and the cavity's boundary faces. Returns (cavity work arrays, size, boundary faces)."""
-    verts, nbrs, stamp, in_cavity = tri.verts, tri.nbrs, tri.stamp, tri.in_cavity
-    simplices, face_simplex, face_slot, new = cav
+def _unmark(in_cavity, cavity, ncav):
+    for c in range(ncav):
+        in_cavity[cavity[c]] = False
+
+
+@njit(cache=True, inline="always")
+def _cavity(p, verts, nbrs, stamp, in_cavity, cavity, faces, t, e, tag):
+    """The simplices whose circumsphere holds point e (cavity[:ncav]), by a search over neighbours from
+    simplex t, which contains it, and the cavity's boundary faces (faces[:nface, :2]). Returns (ncav, nface),
+    or (-1, which array is short) with the marks undone."""
     k = p.shape[1] + 1
     ncav = 1
-    simplices[0] = t
+    cavity[0] = t
     in_cavity[t] = True
     stamp[t] = tag
     nface = 0
     h = 0
     while h < ncav:
-        c = simplices[h]
+        c = cavity[h]
         h += 1
         for j in range(k):
             o = nbrs[c, j]
             if o >= 0 and stamp[o] != tag:
                 stamp[o] = tag
-                if _conflict(p, verts, o, e):
+                v3 = verts[o, 3] if k == 4 else 0
+                s = in_sphere_filtered(p, e, verts[o, 0], verts[o, 1], verts[o, 2], v3)
+                if s == 0:
+                    s = 1 if in_sphere(p, e, verts[o, 0], verts[o, 1], verts[o, 2], v3) else -1
+                if s > 0:
+                    if ncav == cavity.shape[0]:
+                        _unmark(in_cavity, cavity, ncav)
+                        return -1, _SHORT_CAVITY
                     in_cavity[o] = True
-                    if ncav == simplices.shape[0]:
-                        simplices = _doubled(simplices)
-                    simplices[ncav] = o
+                    cavity[ncav] = o
                     ncav += 1
                     continue
             if o >= 0 and in_cavity[o]:
                 continue
-            if nface == face_simplex.shape[0]:
-                face_simplex, face_slot, new = _doubled(face_simplex), _doubled(face_slot), _doubled(new)
-            face_simplex[nface] = c
-            face_slot[nface] = j
+            if nface == faces.shape[0]:
+                _unmark(in_cavity, cavity, ncav)
+                return -1, _SHORT_FACES
+            faces[nface, 0] = c
+            faces[nface, 1] = j
             nface += 1
-    return Cavity(simplices, face_simplex, face_slot, new), ncav, nface
+    return ncav, nface
 
 
 @njit(cache=True, inline="always")
-def _room_for(table, entries):
-    """A face table with more than ``entries`` slots (a power of two): ``table``, or a new empty one."""
-    hsize = table.key.shape[0]
-    if entries <= hsize:
-        return table
-    hsize = 2 * hsize
-    while entries > hsize:
-        hsize *= 2
-    return FaceTable(np.empty(hsize, dtype=np.int64), np.empty(hsize, dtype=np.int64), np.zeros(hsize, dtype=np.int64))
-
-
-@njit(cache=True, inline="always")
-def _cone(tri, cav, nface, ntet, nfree, e, tag):
-    """The cone from point e over the cavity's boundary faces: one new simplex per face, in a slot freed by an
-    earlier insertion or appended, linked to the simplex outside the face. Returns (tri, ntet, nfree)."""
-    verts, nbrs, stamp, in_cavity, free = tri
+def _cone(verts, nbrs, stamp, free, faces, nface, ntet, nfree, e, tag):
+    """The cone from point e over the cavity's boundary faces: one new simplex per face (faces[:, 2]), in a
+    slot freed by an earlier insertion or appended, linked to the simplex outside the face. Returns
+    (ntet, nfree)."""
     k = verts.shape[1]
     for b in range(nface):
-        c, j = cav.face_simplex[b], cav.face_slot[b]
+        c, j = faces[b, 0], faces[b, 1]
         o = nbrs[c, j]
         if nfree > 0:
             nfree -= 1
             s = free[nfree]
         else:
-            if ntet == verts.shape[0]:
-                newcap = 2 * verts.shape[0]
-                verts = _grow(verts, newcap)
-                nbrs = _grow(nbrs, newcap)
-                stamp = np.concatenate((stamp, np.zeros(newcap - stamp.shape[0], dtype=np.int64)))
-                in_cavity = np.concatenate((in_cavity, np.zeros(newcap - in_cavity.shape[0], dtype=np.bool_)))
             s = ntet
             ntet += 1
-        cav.new[b] = s
+        faces[b, 2] = s
         for q in range(k):
             verts[s, q] = verts[c, q]
             nbrs[s, q] = -1
@@ -354,34 +346,29 @@ def _cone(tri, cav, nface, ntet, nfree, e, tag):
                 if nbrs[o, q] == c:
                     nbrs[o, q] = s
                     break
-    return Triangulation(verts, nbrs, stamp, in_cavity, free), ntet, nfree
+    return ntet, nfree
 
 
 @njit(cache=True, inline="always")
-def _free_cavity(tri, cav, ncav, nfree):
-    """Push the cavity's slots on the free stack; returns (tri, nfree)."""
-    free, in_cavity, simplices = tri.free, tri.in_cavity, cav.simplices
+def _free_cavity(in_cavity, free, cavity, ncav, nfree):
+    """Push the cavity's slots on the free stack (as long as the slot arrays); returns nfree."""
     for c in range(ncav):
-        in_cavity[simplices[c]] = False
-        if nfree == free.shape[0]:
-            free = _doubled(free)
-        free[nfree] = simplices[c]
+        in_cavity[cavity[c]] = False
+        free[nfree] = cavity[c]
         nfree += 1
-    return Triangulation(tri.verts, tri.nbrs, tri.stamp, in_cavity, free), nfree
+    return nfree
 
 
 @njit(cache=True, inline="always")
-def _link_cone(tri, cav, nface, table, tag, big):
+def _link_cone(verts, nbrs, faces, nface, hkey, hval, hstamp, tag, big):
     """Link the new simplices to each other across their faces through the inserted point, matched in the
     face table by the face's other D-1 vertices."""
-    verts, nbrs = tri.verts, tri.nbrs
-    hkey, hval, hstamp = table
     k = verts.shape[1]
     d = k - 1
     hsize = hkey.shape[0]
     for b in range(nface):
-        s = cav.new[b]
-        j = cav.face_slot[b]
+        s = faces[b, 2]
+        j = faces[b, 1]
         for q in range(k):
             if q == j:
                 continue
@@ -412,31 +399,79 @@ def _link_cone(tri, cav, nface, table, tag, big):
 
 
 @njit(cache=True, nogil=True)
+def _insert_run(p, order, start, verts, nbrs, stamp, in_cavity, free, cavity, faces, hkey, hval, hstamp, state):
+    """Insert p[order[start:]] until done or an array is short; state = (slots used, free slots, the
+    simplex the next walk starts from, last tag), updated. Returns (points inserted, short array or -1)."""
+    d = p.shape[1]
+    n = p.shape[0] - (d + 1)
+    ntet, nfree, last, tag = state[0], state[1], state[2], state[3]
+    big = np.int64(p.shape[0])
+    short = -1
+    it = start
+    while it < n:
+        e = order[it]
+        tag += 1
+        t = _locate(p, verts, nbrs, last, e)
+        ncav, nface = _cavity(p, verts, nbrs, stamp, in_cavity, cavity, faces, t, e, tag)
+        if ncav < 0:
+            short = nface
+            break
+        if ntet + max(nface - nfree, 0) > verts.shape[0] or 2 * d * nface > hkey.shape[0]:
+            _unmark(in_cavity, cavity, ncav)
+            short = _SHORT_SIMPLICES if ntet + max(nface - nfree, 0) > verts.shape[0] else _SHORT_TABLE
+            break
+        ntet, nfree = _cone(verts, nbrs, stamp, free, faces, nface, ntet, nfree, e, tag)
+        nfree = _free_cavity(in_cavity, free, cavity, ncav, nfree)
+        _link_cone(verts, nbrs, faces, nface, hkey, hval, hstamp, tag, big)
+        last = faces[0, 2]
+        it += 1
+    state[0], state[1], state[2], state[3] = ntet, nfree, last, tag
+    return it, short
+
+
+@njit(cache=True, nogil=True)
 def insert_points(p, order):
     """Bowyer-Watson insertion of the points p[order] into the initial simplex formed by the last D+1 rows
     of p. Returns (verts, nbrs, alive) of every simplex slot used; dead slots were freed by later cavities."""
     d = p.shape[1]
     n = p.shape[0] - (d + 1)
-    tri = _initial_triangulation(p, n)
-    cav = Cavity(np.empty(256, dtype=np.int64), np.empty(512, dtype=np.int64), np.empty(512, dtype=np.int64),
-                 np.empty(512, dtype=np.int64))
-    table = FaceTable(np.empty(4096, dtype=np.int64), np.empty(4096, dtype=np.int64), np.zeros(4096, dtype=np.int64))
-    ntet, nfree, last = 1, 0, 0
-    big = np.int64(p.shape[0])
-    for it in range(n):
-        e = order[it]
-        tag = it + 1
-        t = _locate(p, tri.verts, tri.nbrs, last, e)
-        cav, ncav, nface = _cavity(p, tri, cav, t, e, tag)
-        table = _room_for(table, 2 * d * nface)  # the D faces through e of every new simplex
-        tri, ntet, nfree = _cone(tri, cav, nface, ntet, nfree, e, tag)
-        tri, nfree = _free_cavity(tri, cav, ncav, nfree)
-        _link_cone(tri, cav, nface, table, tag, big)
-        last = cav.new[0]
+    k = d + 1
+    cap = 8 * n + 64 if d == 3 else 3 * n + 64
+    verts = np.full((cap, k), -1, dtype=np.int32)
+    nbrs = np.full((cap, k), -1, dtype=np.int32)
+    stamp = np.zeros(cap, dtype=np.int64)
+    in_cavity = np.zeros(cap, dtype=np.bool_)
+    free = np.empty(cap, dtype=np.int64)
+    for j in range(k):
+        verts[0, j] = n + j
+    if _orient(p, verts, 0, -1, 0) < 0:
+        verts[0, 0], verts[0, 1] = verts[0, 1], verts[0, 0]
+    cavity = np.empty(256, dtype=np.int64)
+    faces = np.empty((512, 3), dtype=np.int64)
+    hkey, hval, hstamp = np.empty(4096, dtype=np.int64), np.empty(4096, dtype=np.int64), np.zeros(4096, dtype=np.int64)
+    state = np.array([1, 0, 0, 0], dtype=np.int64)
+    done = np.int64(0)  # not the literal 0: _insert_run is compiled for one type of start
+    while done < n:
+        done, short = _insert_run(p, order, done, verts, nbrs, stamp, in_cavity, free, cavity, faces,
+                                  hkey, hval, hstamp, state)
+        if short == _SHORT_CAVITY:
+            cavity = _doubled(cavity)
+        elif short == _SHORT_FACES:
+            faces = np.empty((2 * faces.shape[0], 3), dtype=np.int64)
+        elif short == _SHORT_SIMPLICES:
+            cap = 2 * verts.shape[0]
+            verts, nbrs = _grow(verts, cap), _grow(nbrs, cap)
+            stamp = np.concatenate((stamp, np.zeros(cap - stamp.shape[0], dtype=np.int64)))
+            in_cavity = np.concatenate((in_cavity, np.zeros(cap - in_cavity.shape[0], dtype=np.bool_)))
+            free = _doubled(free)
+        elif short == _SHORT_TABLE:
+            hsize = 2 * hkey.shape[0]
+            hkey, hval, hstamp = np.empty(hsize, dtype=np.int64), np.empty(hsize, dtype=np.int64), np.zeros(hsize, dtype=np.int64)
+    ntet, nfree = state[0], state[1]
     alive = np.ones(ntet, dtype=np.bool_)
     for f in range(nfree):
-        alive[tri.free[f]] = False
-    return tri.verts[:ntet], tri.nbrs[:ntet], alive
+        alive[free[f]] = False
+    return verts[:ntet], nbrs[:ntet], alive
 
 
 @njit(cache=True, nogil=True)

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 from scipy.spatial import Delaunay
 
-from dtfehydro.mesh.bowyer_watson import _conflict, _orient, triangulate
+from dtfehydro.mesh.bowyer_watson import _orient, in_sphere, in_sphere_filtered, orient, orient_filtered, triangulate
 from dtfehydro.mesh.simplices import circumspheres, simplex_volumes
 
 
@@ -48,6 +48,26 @@ def test_degenerate_lattice_is_exact(dim):
     assert np.all(d2 >= rad[:, None] ** 2 * (1 - 1e-12))
 
 
+@pytest.mark.parametrize("dim", [2, 3])
+def test_float_filters_are_never_wrong(dim):
+    """The filtered predicates of the hot loops answer 0 (undecided) or the exact sign: on a lattice (every
+    in-sphere test degenerate or clear-cut) and on points a few ulps off it."""
+    rng = np.random.default_rng(dim)
+    g = np.stack(np.meshgrid(*[np.arange(3.0)] * dim, indexing="ij"), -1).reshape(-1, dim)
+    for p in (g, g + rng.integers(-2, 3, g.shape) * 2.0**-52):
+        ids = np.array([rng.choice(len(p), dim + 2, replace=False) for _ in range(3000)])
+        undecided = 0
+        for e, *v in ids:
+            v3 = v[3] if dim == 3 else 0
+            o, o_f = orient(p, *v[:3], v3), orient_filtered(p, *v[:3], v3)
+            assert o_f in (0, o)
+            if o > 0:
+                s, s_f = in_sphere(p, e, *v[:3], v3), in_sphere_filtered(p, e, *v[:3], v3)
+                assert s_f == 0 or (s_f > 0) == s
+                undecided += s_f == 0
+        assert undecided > 0  # the exact fallback was exercised
+
+
 def test_predicates_are_exact_near_degeneracy():
     """The in-sphere test of a point on, just inside and just outside a circumsphere (below the float
     filter) and the orientation of a point just off a plane."""
@@ -58,10 +78,10 @@ def test_predicates_are_exact_near_degeneracy():
     p = np.concatenate([tet, probes])
     v = np.arange(4)[None, :]
     assert _orient(p, v, 0, -1, 0) == 1
-    assert [_conflict(p, v, 0, 4 + i) for i in range(3)] == [False, True, False]
+    assert [in_sphere(p, 4 + i, 0, 1, 2, 3) for i in range(3)] == [False, True, False]
     # vertex 3 replaced by a point above / below / on the plane z = 0 of the other three
     assert [_orient(p, v, 0, 3, 7 + i) for i in range(3)] == [1, -1, 0]
     tri = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [1.0, 1.0], [1.0, 1.0 - eps], [1.0, 1.0 + eps]])
     v = np.arange(3)[None, :]
     assert _orient(tri, v, 0, -1, 0) == 1
-    assert [_conflict(tri, v, 0, i) for i in (3, 4, 5)] == [False, True, False]
+    assert [in_sphere(tri, i, 0, 1, 2, 0) for i in (3, 4, 5)] == [False, True, False]
