@@ -520,7 +520,10 @@ def _compact(verts, nbrs, alive, n):
     new_id = np.full(verts.shape[0], -1, dtype=np.int64)
     m = 0
     for t in range(verts.shape[0]):
-        if alive[t] and verts[t].max() < n:
+        real = alive[t]
+        for j in range(k):
+            real = real and verts[t, j] < n
+        if real:
             new_id[t] = m
             m += 1
     simp = np.empty((m, k), dtype=np.int64)
