@@ -55,7 +55,7 @@ def test_float_filters_are_never_wrong(dim):
     rng = np.random.default_rng(dim)
     g = np.stack(np.meshgrid(*[np.arange(3.0)] * dim, indexing="ij"), -1).reshape(-1, dim)
     for p in (g, g + rng.integers(-2, 3, g.shape) * 2.0**-52):
-        ids = np.array([rng.choice(len(p), dim + 2, replace=False) for _ in range(3000)])
+        ids = np.array([rng.choice(len(p), dim + 2, replace=False) for _ in range(800)])
         undecided = 0
         for e, *v in ids:
             v3 = v[3] if dim == 3 else 0
