@@ -2,6 +2,8 @@
 # particles nearest to the centre of a unit periodic box of rho = 1, P = 1e-6, gamma = 5/3; 2 x 2 x 2 tiles of
 # an 8,000-particle glass (64,000 particles). At t = 0.05 the exact shock radius is
 # 1.15167 (E t^2 / rho)^(1/5) = 0.3474. Compare with `dtfehydro compare-exact runs/sedov_3d`.
+# -P TimeIntegration:time_begin:0.012568 starts instead from the exact similarity solution at that time
+# (shock radius 0.2, eight mean spacings): the blast resolved from the start (docs/multid.md §3).
 MetaData:
   run_name: sedov_3d
 

@@ -75,7 +75,8 @@ def _sedov(p, cfg):
     k = p["tiles"]
     glass = glass_positions(p["glass_n"], 3, p["glass_seed"], p["glass_file"])
     return sedov(wrap(tile(glass, (k, k, k)) / k, np.ones(3)), np.ones(3), cfg["Hydro"]["adiabatic_index"],
-                 energy=p["energy"], P0=p["pressure"], n_inject=p["n_inject"])
+                 energy=p["energy"], P0=p["pressure"], n_inject=p["n_inject"],
+                 t0=cfg["TimeIntegration"]["time_begin"])
 
 
 def _kelvin_helmholtz(p, cfg):
@@ -135,7 +136,8 @@ GENERATORS = {
         **_GLASS, "tiles": Key(int, 2, positive, doc="glass tiles per side of the unit box"),
         "energy": Key(float, 1.0, positive), "pressure": Key(float, 1e-6, positive, doc="ambient pressure"),
         "n_inject": Key(int, 15, positive, doc="particles nearest to the centre sharing the energy")},
-        "Sedov-Taylor blast in a unit periodic box of tiled glass (rho = 1)"),
+        "Sedov-Taylor blast in a unit periodic box of tiled glass (rho = 1): a point blast, or the similarity "
+        "solution at TimeIntegration:time_begin when that is > 0"),
     "kelvin_helmholtz": Generator(_kelvin_helmholtz, {
         "n": Key(int, 128, positive, doc="lattice points per row in the rho = 1 region"),
         "shear": Key(float, 1.0, positive, doc="velocity jump across the interfaces"),

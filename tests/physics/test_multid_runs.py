@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from scipy import integrate
 
-from dtfehydro.analysis.sedov import sedov_profile, shock_radius
+from dtfehydro.ics.sedov_solution import sedov_profile, shock_radius
 from dtfehydro.cli import main
 from dtfehydro.io.statistics import read_statistics
 

@@ -1,12 +1,13 @@
-"""The Sedov-Taylor similarity solution, its set-up and its errors (dtfehydro.analysis.sedov,
-dtfehydro.ics.sedov; docs/multid.md §3)."""
+"""The Sedov-Taylor similarity solution, its set-up and its errors (dtfehydro.ics.sedov_solution,
+dtfehydro.analysis.sedov, dtfehydro.ics.sedov; docs/multid.md §3)."""
 import numpy as np
 import pytest
 from scipy import integrate
 
-from dtfehydro.analysis import sedov
+from dtfehydro.ics import sedov_solution as sedov
 from dtfehydro.analysis.sedov import sedov_errors
 from dtfehydro.ics.sedov import sedov as sedov_ics
+from dtfehydro.estimators.dtfe import dtfe_density
 from dtfehydro.io.snapshot import Snapshot
 
 
@@ -174,6 +175,36 @@ def test_initial_conditions_energy():
     assert np.sum(m[hot] * snap.internal_energy[hot]) == pytest.approx(E, rel=1e-14)
     assert np.allclose(snap.internal_energy[~hot], P0 / ((gamma - 1.0) * 1.0), rtol=1e-14)
     assert snap.attrs["energy"] == E and snap.attrs["rho0"] == 1.0
+
+
+def test_resolved_start_is_the_similarity_solution():
+    """A start at t0 > 0: total energy E, the ambient particles untouched, the exact radial velocities, each
+    moved particle at the radius of its mass coordinate, and the DTFE densities' shock within 2 % of R(t0)."""
+    k = 28  # a slightly jittered lattice: a DTFE density without the scatter of random points
+    x = (np.stack(np.meshgrid(*[np.arange(k)] * 3, indexing="ij"), -1).reshape(-1, 3) + 0.5) / k
+    x += 1e-3 / k * np.random.default_rng(4).standard_normal(x.shape)
+    gamma, E, t0 = 5.0 / 3.0, 1.0, 0.03
+    snap = sedov_ics(x, np.ones(3), gamma, energy=E, P0=1e-6, t0=t0)
+    m = snap.masses
+    total = np.sum(m * (snap.internal_energy + 0.5 * np.sum(snap.velocities ** 2, axis=1)))
+    assert total == pytest.approx(E + 1.5e-6 * np.sum(m[snap.internal_energy < 1e-5]), rel=1e-12)
+    R0 = float(sedov.shock_radius(t0, E, 1.0, gamma, 3))
+    sep = snap.positions - 0.5
+    r = np.linalg.norm(sep, axis=1)
+    outside = np.linalg.norm(x - 0.5, axis=1) >= R0
+    assert np.array_equal(snap.positions[outside], x[outside]) and not snap.velocities[outside].any()
+    radial = np.sum(snap.velocities * sep, axis=1) / r
+    exact = sedov.sedov_profile(r[~outside], t0, E, 1.0, gamma, 3)
+    assert np.allclose(radial[~outside], exact.v, rtol=1e-12)
+    assert snap.time == t0
+    snap.density = dtfe_density(snap.positions, m, np.ones(3))
+    assert abs(sedov_errors(snap)["shock_radius_error"]) < 0.02
+    # each moved particle sits where the exact mass inside it equals the uniform mass inside where it was
+    moved = np.flatnonzero(~outside)[::97]
+    for i in moved:
+        inner = integrate.quad(lambda q: 4.0 * np.pi * q * q * sedov.sedov_profile(np.array([q]), t0, E, 1.0, gamma,
+                                                                                3).rho[0], 0.0, r[i], limit=200)[0]
+        assert inner == pytest.approx(4.0 / 3.0 * np.pi * np.linalg.norm(x[i] - 0.5) ** 3, rel=1e-5, abs=1e-9)
 
 
 def test_sedov_errors_on_the_exact_profile():
