@@ -1,7 +1,7 @@
 """The Bowyer-Watson backend against Qhull, and its exact predicates."""
 import numpy as np
 import pytest
-from scipy.spatial import Delaunay
+from scipy.spatial import ConvexHull, Delaunay
 
 from dtfehydro.mesh.bowyer_watson import _orient, in_sphere, in_sphere_filtered, orient, orient_filtered, triangulate
 from dtfehydro.mesh.simplices import circumspheres, simplex_volumes
@@ -46,6 +46,18 @@ def test_degenerate_lattice_is_exact(dim):
     cen, rad = circumspheres(g[simp])
     d2 = ((g[None, :, :] - cen[:, None, :]) ** 2).sum(axis=2)
     assert np.all(d2 >= rad[:, None] ** 2 * (1 - 1e-12))
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_one_insertion_that_overflows_every_work_array(dim):
+    """The centre of points on a sphere, inserted last, conflicts with every simplex: its cavity, boundary
+    faces and face table outgrow their first sizes, the loop stops and resumes, and the result is the cone
+    from the centre over the convex hull."""
+    n = 3000 if dim == 2 else 600  # more than 512 hull faces (3D: co-spherical, so exact arithmetic throughout)
+    v = np.random.default_rng(7).standard_normal((n, dim))
+    v /= np.linalg.norm(v, axis=1)[:, None]
+    simp, _ = triangulate(np.vstack([v, np.zeros((1, dim))]), order=np.arange(n + 1))
+    assert _as_set(simp) == {tuple(sorted([*f, n])) for f in ConvexHull(v).simplices}
 
 
 @pytest.mark.parametrize("dim", [2, 3])
