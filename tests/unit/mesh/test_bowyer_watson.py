@@ -63,7 +63,8 @@ def test_one_insertion_that_overflows_every_work_array(dim):
 @pytest.mark.parametrize("dim", [2, 3])
 def test_float_filters_are_never_wrong(dim):
     """The filtered predicates of the hot loops answer 0 (undecided) or the exact sign: on a lattice (every
-    in-sphere test degenerate or clear-cut) and on points a few ulps off it."""
+    in-sphere test degenerate or clear-cut) and on points a few ulps off it. The filters run as Python (the
+    same float64 arithmetic, no compilation for this test); the exact predicates compiled."""
     rng = np.random.default_rng(dim)
     g = np.stack(np.meshgrid(*[np.arange(3.0)] * dim, indexing="ij"), -1).reshape(-1, dim)
     for p in (g, g + rng.integers(-2, 3, g.shape) * 2.0**-52):
@@ -71,10 +72,10 @@ def test_float_filters_are_never_wrong(dim):
         undecided = 0
         for e, *v in ids:
             v3 = v[3] if dim == 3 else 0
-            o, o_f = orient(p, *v[:3], v3), orient_filtered(p, *v[:3], v3)
+            o, o_f = orient(p, *v[:3], v3), orient_filtered.py_func(p, *v[:3], v3)
             assert o_f in (0, o)
             if o > 0:
-                s, s_f = in_sphere(p, e, *v[:3], v3), in_sphere_filtered(p, e, *v[:3], v3)
+                s, s_f = in_sphere(p, e, *v[:3], v3), in_sphere_filtered.py_func(p, e, *v[:3], v3)
                 assert s_f == 0 or (s_f > 0) == s
                 undecided += s_f == 0
         assert undecided > 0  # the exact fallback was exercised
