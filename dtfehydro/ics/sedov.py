@@ -5,7 +5,7 @@ import numpy as np
 
 from ..io.snapshot import Snapshot
 from ..schemes.eos import IdealGas
-from .sedov_solution import sedov_profile, shock_radius
+from .sedov_solution import ball_volume, enclosed_mass, sedov_profile, shock_radius
 
 
 def sedov(positions, box, gamma, energy=1.0, rho0=1.0, P0=1e-6, n_inject=15, t0=0.0):
@@ -44,7 +44,7 @@ def sedov(positions, box, gamma, energy=1.0, rho0=1.0, P0=1e-6, n_inject=15, t0=
                                 attrs={"problem": "sedov", "energy": float(energy), "rho0": float(rho0)})
 
 
-def resolved_blast(x, centre, m, u, gamma, energy, rho0, t0, samples=20001):
+def resolved_blast(x, centre, m, u, gamma, energy, rho0, t0):
     """Uniform particles x (mass m each, ambient specific energy u) turned into the similarity solution at
     t0: inside the shock radius R0 = R(t0) each particle moves radially from r' to the r where the exact
     mass inside r equals the uniform mass inside r', and takes the exact radial velocity and specific
@@ -55,11 +55,8 @@ def resolved_blast(x, centre, m, u, gamma, energy, rho0, t0, samples=20001):
     sep = x - centre
     rp = np.linalg.norm(sep, axis=1)
     inside = rp < R0
-    rg = np.linspace(0.0, R0, samples)
-    shell = {1: 2.0, 2: 2.0 * np.pi, 3: 4.0 * np.pi}[d] * rg ** (d - 1) * sedov_profile(rg, t0, energy, rho0, gamma, d).rho
-    mass = np.concatenate([[0.0], np.cumsum(0.5 * (shell[1:] + shell[:-1]) * np.diff(rg))])
-    mass *= rho0 * float(shell_volume(R0, d)) / mass[-1]  # the blast holds the swept-up mass exactly
-    r = np.interp(rho0 * shell_volume(rp[inside], d), mass, rg)
+    rg, mass = enclosed_mass(t0, energy, rho0, gamma, d)
+    r = np.interp(rho0 * ball_volume(rp[inside], d), mass, rg)
     unit = sep[inside] / rp[inside][:, None]
     exact = sedov_profile(r, t0, energy, rho0, gamma, d)
     x, v, u = x.copy(), np.zeros_like(x), u.copy()
@@ -69,7 +66,3 @@ def resolved_blast(x, centre, m, u, gamma, energy, rho0, t0, samples=20001):
     u[inside] = exact.u * (energy - kinetic) / (m * float(np.sum(exact.u)))
     return x, v, u
 
-
-def shell_volume(r, d):
-    """Volume of the ball of radius r in D dimensions (D = 1: the segment [-r, r])."""
-    return {1: 2.0, 2: np.pi, 3: 4.0 * np.pi / 3.0}[d] * np.asarray(r, dtype=np.float64) ** d

@@ -24,6 +24,8 @@ __all__ = [
     "similarity_functions",
     "sedov_profile",
     "SedovProfile",
+    "ball_volume",
+    "enclosed_mass",
 ]
 
 SedovProfile = namedtuple("SedovProfile", ["rho", "v", "P", "u"])
@@ -274,3 +276,18 @@ def sedov_profile(r, t, E, rho0, gamma, dim):
         ui[Gpos] = H[Gpos] * Rd ** 2 / ((gamma - 1.0) * G[Gpos])
         u[inside] = ui
     return SedovProfile(rho, v, P, u)
+
+
+def ball_volume(r, dim):
+    """Volume of the ball of radius r in dim dimensions (dim = 1: the segment [-r, r])."""
+    return _SIGMA[dim] / dim * np.asarray(r, dtype=np.float64) ** dim
+
+
+def enclosed_mass(t, E, rho0, gamma, dim, samples=20001):
+    """(r, M(r)) on ``samples`` radii from 0 to R(t): the mass inside r in the similarity solution, by the
+    trapezoidal rule, scaled so that M(R) is exactly the swept-up mass rho0 V(R)."""
+    R = float(shock_radius(t, E, rho0, gamma, dim))
+    r = np.linspace(0.0, R, samples)
+    shell = _SIGMA[dim] * r ** (dim - 1) * sedov_profile(r, t, E, rho0, gamma, dim).rho
+    mass = np.concatenate([[0.0], np.cumsum(0.5 * (shell[1:] + shell[:-1]) * np.diff(r))])
+    return r, mass * (rho0 * float(ball_volume(R, dim)) / mass[-1])

@@ -416,9 +416,10 @@ def _insert_run(p, order, start, verts, nbrs, stamp, in_cavity, free, cavity, fa
         if ncav < 0:
             short = nface
             break
-        if ntet + max(nface - nfree, 0) > verts.shape[0] or 2 * d * nface > hkey.shape[0]:
+        more_slots = ntet + max(nface - nfree, 0) > verts.shape[0]
+        if more_slots or 2 * d * nface > hkey.shape[0]:  # the table holds the D faces through e per new simplex
             _unmark(in_cavity, cavity, ncav)
-            short = _SHORT_SIMPLICES if ntet + max(nface - nfree, 0) > verts.shape[0] else _SHORT_TABLE
+            short = _SHORT_SIMPLICES if more_slots else _SHORT_TABLE
             break
         ntet, nfree = _cone(verts, nbrs, stamp, free, faces, nface, ntet, nfree, e, tag)
         nfree = _free_cavity(in_cavity, free, cavity, ncav, nfree)
@@ -454,8 +455,8 @@ def insert_points(p, order):
     while done < n:
         done, short = _insert_run(p, order, done, verts, nbrs, stamp, in_cavity, free, cavity, faces,
                                   hkey, hval, hstamp, state)
-        if short == _SHORT_CAVITY:
-            cavity = _doubled(cavity)
+        if short == _SHORT_CAVITY:  # the work arrays' contents are not kept: the insertion starts again
+            cavity = np.empty(2 * cavity.shape[0], dtype=np.int64)
         elif short == _SHORT_FACES:
             faces = np.empty((2 * faces.shape[0], 3), dtype=np.int64)
         elif short == _SHORT_SIMPLICES:
