@@ -9,7 +9,7 @@ from .flows import random_flow
 from .kinetic import compile_kinetic
 
 #: The paper's DTFE scheme: every noise control off.
-PAPER = {"conduction": 0.0, "flip_relaxation": 0.0}
+PAPER = {"conduction": 0.0, "flip_relaxation": 0.0, "residual_viscosity": 0.0}
 
 #: The measured variants: (label, scheme, Hydro keys); the first is the reference of the relative costs.
 VARIANTS = (
@@ -19,7 +19,9 @@ VARIANTS = (
     ("+ regularisation 0.1", "dtfe", {**PAPER, "regularisation": 0.1}),
     ("+ flip remap 1", "dtfe", {**PAPER, "flip_remap": 1.0}),
     ("+ flip relaxation 30", "dtfe", {**PAPER, "flip_relaxation": 30.0}),
-    ("DTFE default (flip relaxation 30 + conduction 0.5)", "dtfe", {}),
+    ("+ residual viscosity 0.02", "dtfe", {**PAPER, "residual_viscosity": 0.02}),
+    ("flip relaxation 30 + conduction 0.5", "dtfe", {"residual_viscosity": 0.0}),
+    ("DTFE default (the same + residual viscosity 0.02)", "dtfe", {}),
     ("DTFE default + regularisation 0.1", "dtfe", {"regularisation": 0.1}),
     ("VPH, no switch, no conduction", "vph", {"viscosity_switch": False, "conduction": 0.0}),
     ("VPH default (switch + conduction 0.5)", "vph", {}),

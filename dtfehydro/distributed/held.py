@@ -88,6 +88,7 @@ class HeldDTFE(_Held):
         geo = self.scheme.geometry_of(Tessellation(t.dim, len(t.ids), t.box, t.simplices, t.images, x), x, m)
         geo.W, geo.density = self.copies.refresh(geo.W, geo.density)
         geo.particle_sum = self.particle_sum
+        geo.halo_values = self.copies.refresh
         return geo
 
     def n_elements(self):

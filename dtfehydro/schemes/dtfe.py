@@ -24,8 +24,10 @@ Noise control (docs/noise.md), each behind its own ``Hydro`` key: the shock swit
 mean switch of the simplex's vertices; conduction and the centroidal regularisation work on the Voronoi
 faces of the same tessellation; where a re-triangulation changes a particle's star volume W_i,
 ``flip_relaxation`` absorbs the jump in a relaxing volume offset and ``flip_remap`` keeps (a fraction of)
-its pressure (:meth:`DTFEScheme.topology_changed`). The defaults, flip relaxation with conduction and
-nothing else, were chosen from the measurements of docs/noise.md §0; both off give the paper's scheme.
+its pressure (:meth:`DTFEScheme.topology_changed`); ``residual_viscosity`` is a friction across the faces on
+the part of the velocity field that is not linear (:mod:`~dtfehydro.schemes.residual_viscosity`). The
+defaults, flip relaxation, conduction and the residual viscosity, were chosen from the measurements of
+docs/noise.md §0 and §7; all three off give the paper's scheme.
 """
 from dataclasses import dataclass
 
@@ -42,12 +44,19 @@ from .base import ForceTerms, HydroScheme
 from .conduction import face_conductances
 from .keys import FLIP_REMAP_KEYS, NOISE_KEYS, SHOCK_SWITCH_KEYS, TESSELLATION_KEYS
 from .noise import NoiseControl
+from .residual_viscosity import residual_forces, residual_heating
 
 #: Snapshot name of the volume offsets of ``flip_relaxation``.
 VOLUME_OFFSET = "VolumeOffset"
 
 #: Bounds of the volume offsets in units of W_i/(D+1): the effective volume stays within 5 % and 21 x W_i/(D+1).
 OFFSET_BOUNDS = (-0.95, 20.0)
+
+
+def _stable_friction(alpha):
+    """The residual viscosity is explicit and has no time-step term of its own: with the CFL step its rate
+    obeys dt K_i <= 1.5 alpha (measured, docs/noise.md §7), so alpha <= 0.5 keeps dt K_i <= 0.75."""
+    return None if 0.0 <= alpha <= 0.5 else "must be in [0, 0.5] (the explicit friction's stability limit)"
 
 
 @dataclass
@@ -64,6 +73,8 @@ class DTFEGeometry:
     positions: np.ndarray | None = None  # x_i (N, D), to build the faces on demand
     conduction_pairs: tuple | None = None  # (i, j, G_ij) of the thermal conduction, built on demand
     particle_sum: object = None  # sum over all particles of a per-particle array (None: np.sum; set across ranks)
+    halo_values: object = None  # on a rank of a distributed run: per-particle arrays with the halo entries set
+    #                             from their owners (None: serial, nothing to set)
 
     @property
     def n_elements(self):
@@ -100,6 +111,10 @@ class DTFEScheme(HydroScheme):
         The noise control of :class:`~dtfehydro.schemes.noise.NoiseControl`.
     flip_remap : float
         Fraction of the pressure kept at topology changes (:meth:`topology_changed`).
+    flip_relaxation : float
+        Relaxation time of the volume offsets in units of l_i/c_i (0: off; :meth:`topology_changed`).
+    residual_viscosity : float
+        Strength alpha of the friction on the non-linear part of the velocity field (0: off).
     """
 
     name = "dtfe"
@@ -107,6 +122,10 @@ class DTFEScheme(HydroScheme):
         **TESSELLATION_KEYS,
         "viscosity_C1": Key(float, 0.25, non_negative, doc="DTFE: linear (Landshoff) viscosity coefficient"),
         "viscosity_C2": Key(float, 1.0, non_negative, doc="DTFE: quadratic (von Neumann-Richtmyer) coefficient"),
+        "residual_viscosity": Key(float, 0.02, _stable_friction,
+                                  doc="DTFE: friction alpha (0 to 0.5) across the Voronoi faces on the part of the "
+                                      "velocity differences that the particles' linear velocity gradients do not "
+                                      "explain (0: off)"),
         **SHOCK_SWITCH_KEYS, **NOISE_KEYS, **FLIP_REMAP_KEYS,
     }
 
@@ -116,7 +135,8 @@ class DTFEScheme(HydroScheme):
 
     def __init__(self, gamma, viscosity_C1=0.25, viscosity_C2=1.0, tessellation="auto", retriangulation="kinetic",
                  viscosity_switch=None, viscosity_switch_min=0.05, viscosity_switch_decay=0.1, conduction=0.5,
-                 conduction_switch=True, regularisation=0.0, flip_remap=0.0, flip_relaxation=30.0):
+                 conduction_switch=True, regularisation=0.0, flip_remap=0.0, flip_relaxation=30.0,
+                 residual_viscosity=0.02):
         super().__init__(gamma)
         self.C1 = float(viscosity_C1)
         self.C2 = float(viscosity_C2)
@@ -125,6 +145,7 @@ class DTFEScheme(HydroScheme):
                                   conduction_switch, regularisation)
         self.flip_remap = float(flip_remap)
         self.flip_relaxation = float(flip_relaxation)
+        self.residual_viscosity = float(residual_viscosity)
 
     def geometry(self, x, m, box):
         """Re-triangulate and compute volumes, gradients, W_i and the DTFE densities.
@@ -139,7 +160,8 @@ class DTFEScheme(HydroScheme):
         run gives the certified simplices around its particles, in the serial canonical order)."""
         vol, grad = volume_gradients(tess.vertex_coordinates(x))
         W = contiguous_volumes(tess, x, volumes=vol)
-        faces = VoronoiFaces.of(tess, x, moments=self.noise.kappa > 0.0) if self.noise.needs_faces else None
+        need = self.noise.needs_faces or self.residual_viscosity > 0.0
+        faces = VoronoiFaces.of(tess, x, moments=self.noise.kappa > 0.0) if need else None
         return DTFEGeometry(tess, vol, grad, W, (tess.dim + 1) * m / W, faces, m, x)
 
     def volume_rates(self, geo, v):
@@ -250,7 +272,13 @@ class DTFEScheme(HydroScheme):
         F = geo.tess.star_sum_vectors(PT / (d + 1), geo.gradients)
         extra_F, heating, shape = self.noise.terms(geo, geo.faces, u, P, v, aux) if self.noise.needs_faces \
             else (None, None, None)
-        return (F if extra_F is None else F + extra_F), ForceTerms(P, q, heating, shape)
+        F = F if extra_F is None else F + extra_F
+        friction = None
+        if self.residual_viscosity > 0.0:
+            Fr, friction = residual_forces(geo, geo.faces, geo.density, self.sound_speed(geo, u), v,
+                                           self.residual_viscosity)
+            F = F + Fr
+        return F, ForceTerms(P, q, heating, shape, friction)
 
     def internal_energy_rate(self, geo, terms, v):
         """m_i du_i/dt = -1/(D+1) sum_{m∋i} (P_i + q_m) dV_m/dt, evaluated with velocities v."""
@@ -259,6 +287,8 @@ class DTFEScheme(HydroScheme):
         A = geo.tess.star_sum(rate)
         Q = geo.tess.star_sum(q * rate)
         out = -(P * A + Q) / (geo.tess.dim + 1)
+        if terms.friction is not None:
+            out = out + residual_heating(geo.faces, terms.friction, v)
         return out if geo.faces is None else self.noise.energy_rate(geo.faces, terms, v, out)
 
     def conductances(self, geo):

@@ -49,14 +49,15 @@ def gresho_runs(tmp_path_factory):
 
 
 def test_gresho_2d_l1_vphi_and_galilean_invariance(gresho_runs, capsys):
-    """DTFE, N = 288, t = 0.2: L1(v_phi) = 0.01246 measured (bound 0.019; SPH gives 0.129, DTFE with
-    viscosity_C1 = 4 gives 0.028, VPH 0.036). With a bulk flow v_x = 1 the error is the same to round-off
+    """DTFE, N = 288, t = 0.2: L1(v_phi) = 0.0147 measured (bound 0.022; SPH gives 0.129, DTFE with
+    viscosity_C1 = 4 gives 0.028, VPH 0.036; without the residual viscosity 0.0125: at three spacings between
+    the kinks of v_phi its friction smooths the profile, docs/noise.md §7). With a bulk flow v_x = 1 the error is the same to round-off
     (measured relative difference 2e-15), the kinetic energy is raised by exactly M v^2/2, the momentum is M v,
     and both runs conserve energy to round-off."""
     static = _compare_json(capsys, gresho_runs[0.0])["runs"][0]
     moving = _compare_json(capsys, gresho_runs[1.0])["runs"][0]
     assert static["time"] == moving["time"] == 0.2
-    assert 0.0 < static["l1_vphi"] < 0.019
+    assert 0.0 < static["l1_vphi"] < 0.022
     assert static["arepo_threshold"] == pytest.approx(0.03 * (np.sqrt(288) / 40) ** -1.4)
     assert moving["l1_vphi"] == pytest.approx(static["l1_vphi"], rel=1e-8)
     assert moving["l1_vphi_particles"] == pytest.approx(static["l1_vphi_particles"], rel=1e-8)
@@ -82,9 +83,10 @@ def _sedov_kinetic_fraction(gamma):
 
 def test_sedov_3d_shock_radius_and_energy(tmp_path, capsys):
     """2 x 2 x 2 tiles of a 512-particle glass (4,096 particles, R = 5.6 mean spacings at t = 0.05): shock radius
-    +4.5 % measured (bound 6.5 %; SPH +13 %; +2.7 % with the narrower flip-offset bound [-0.5, 1] of
+    +4.1 % measured (bound 6.5 %; SPH +13 %; +2.7 % with the narrower flip-offset bound [-0.5, 1] of
     docs/noise.md §6, which is worse at 64k), L1 of the shell-mean density below 0.3 (SPH 0.41); energy and momentum conserved to round-off; the kinetic share of the energy
-    0.287 against the self-similar 0.2828 (bound 2.5 %)."""
+    0.2740 against the self-similar 0.2828 (-3.1 %, bound 4.5 %; without the residual viscosity -1.2 %, SPH
+    -1.1 %; at 64,000 particles its friction moves the share by -0.8 %, docs/noise.md §7)."""
     glass = tmp_path / "glass_3d_512.hdf5"
     run = _run("sedov_3d.yaml", tmp_path / "sedov",
                ["InitialConditions:parameters:glass_n:512", f"InitialConditions:parameters:glass_file:{glass}",
@@ -102,7 +104,7 @@ def test_sedov_3d_shock_radius_and_energy(tmp_path, capsys):
     for axis in "xyz":
         assert np.abs(st[f"momentum_{axis}"]).max() < 1e-13
     f_kin = st["kinetic_energy"][-1] / E[-1]
-    assert f_kin == pytest.approx(_sedov_kinetic_fraction(5.0 / 3.0), rel=0.025)
+    assert f_kin == pytest.approx(_sedov_kinetic_fraction(5.0 / 3.0), rel=0.045)
 
 
 def test_compare_exact_several_runs_and_bad_directory(gresho_runs, tmp_path, capsys):

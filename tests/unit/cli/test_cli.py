@@ -83,6 +83,8 @@ def test_overrides_and_defaults(tmp_path):
     assert cfg["Hydro"]["viscosity_C2"] == 2.0 and cfg["TimeIntegration"]["CFL_condition"] == 0.3
     with pytest.raises(ConfigError, match="unknown key 'nn'"):
         load_config(_write(tmp_path, BASE), ["InitialConditions:parameters:nn:64"])
+    with pytest.raises(ConfigError, match=r"residual_viscosity: must be in \[0, 0.5\] \(the explicit friction's"):
+        load_config(_write(tmp_path, BASE), ["Hydro:residual_viscosity:0.8"])
 
 
 @pytest.mark.parametrize("content, needle", [

@@ -1,6 +1,7 @@
 """Noise control of the tessellation schemes (docs/noise.md): the regularisation is the exact gradient of
-its energy, conduction conserves energy and smooths u, the shock switch fires ahead of shocks and decays,
-the DTFE flip remap conserves energy and keeps pressures, and everything together conserves exactly."""
+its energy, conduction conserves energy and smooths u, the residual viscosity leaves linear flows alone and
+damps noise exactly conservatively, the shock switch fires ahead of shocks and decays, the DTFE flip remap
+conserves energy and keeps pressures, and everything together conserves exactly."""
 import numpy as np
 import pytest
 
@@ -12,6 +13,7 @@ from dtfehydro.schemes.conduction import conduction_rate
 from dtfehydro.schemes.dtfe import DTFEScheme
 from dtfehydro.schemes.faces import normal_velocities
 from dtfehydro.schemes.regularisation import shape_forces, shape_measure
+from dtfehydro.schemes.residual_viscosity import particle_gradients, residual_forces, residual_heating
 from dtfehydro.schemes.switches import DIVERGENCE_PREVIOUS, VISCOSITY_SWITCH, ShockSwitch
 from dtfehydro.schemes.vph import VPHScheme
 
@@ -63,6 +65,48 @@ def test_conduction_conserves_energy_and_cools_a_hot_particle():
     assert abs(rate.sum()) < 1e-13 * np.abs(rate).max()
     assert rate[7] < 0.0 and np.all(rate[np.arange(n) != 7] >= 0.0)
     assert np.abs(conduction_rate(faces, rho, P, np.ones(n), np.ones(n), w)).max() == 0.0
+
+
+def _residual_setup(dim, seed):
+    rng = np.random.default_rng(seed)
+    n = 3000
+    x = rng.random((n, dim))
+    scheme = DTFEScheme(5 / 3, residual_viscosity=0.1)
+    geo = scheme.geometry(x, np.full(n, 1.0 / n), np.ones(dim))
+    return rng, x, geo
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_residual_viscosity_leaves_a_linear_flow_alone(dim):
+    """docs/noise.md §7: the particle gradients of a linear field v = A x are exact, so Delta_ij = 0 and the
+    friction vanishes (away from the periodic seam, where A x is not periodic)."""
+    rng, x, geo = _residual_setup(dim, 3 + dim)
+    A = rng.standard_normal((dim, dim))
+    v = x @ A.T + rng.standard_normal(dim)
+    deep = np.all((x > 0.3) & (x < 0.7), axis=1)
+    assert deep.sum() > 100
+    assert np.abs(particle_gradients(geo, v)[deep] - A).max() < 1e-12
+    F, _ = residual_forces(geo, geo.faces, geo.density, np.ones(len(x)), v, 0.1)
+    scale = np.abs(A).max() * 0.1 * np.mean(geo.W)  # rho c A |Delta| ~ (1/l^D) l^(D-1) |A| l
+    assert np.abs(F[deep]).max() < 1e-12 * scale
+    uniform = np.tile(rng.standard_normal(dim), (len(x), 1))
+    assert np.abs(residual_forces(geo, geo.faces, geo.density, np.ones(len(x)), uniform, 0.1)[0]).max() < 1e-15
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_residual_viscosity_damps_noise_conservatively(dim):
+    """Random velocities: the forces sum to zero (momentum), their power is negative (damping), and the
+    heating books exactly that power as internal energy (total energy)."""
+    rng, x, geo = _residual_setup(dim, 11 + dim)
+    n = len(x)
+    v = 0.1 * rng.standard_normal((n, dim))
+    c = rng.uniform(0.5, 2.0, n)
+    F, f = residual_forces(geo, geo.faces, geo.density, c, v, 0.1)
+    power = float(np.sum(F * v))
+    heat = residual_heating(geo.faces, f, v)
+    assert np.abs(F.sum(axis=0)).max() < 1e-14 * np.abs(F).sum()
+    assert power < 0.0
+    assert abs(power + heat.sum()) < 1e-13 * np.abs(heat).sum()
 
 
 def test_shock_switch_fires_in_a_growing_compression_and_decays():
