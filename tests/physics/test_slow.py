@@ -34,17 +34,17 @@ def test_sod_3d_small(tmp_path):
     small = ["InitialConditions:parameters:glass_n:128", "InitialConditions:parameters:glass_file:"]
     dtfe = _sod(tmp_path, "configs/sod_3d.yaml", "dtfe", small)
     sph = _sod(tmp_path, "configs/sod_3d.yaml", "sph", small)
-    # measured (docs/noise.md): DTFE 0.0194 per particle, 0.0167 binned; SPH 0.0128, 0.0123
+    # measured (docs/noise.md): DTFE 0.0165 per particle, 0.0145 binned; SPH 0.0128, 0.0123
     assert dtfe["n"] > 5000 and dtfe["l1"]["density"] < 0.025 and dtfe["l1_binned"] < 0.021
     assert sph["l1"]["density"] < 0.016 and sph["l1_binned"] < 0.016
     snap = read_snapshot(dtfe["file"])
     assert snap.time == 0.2 and np.all(np.isfinite(snap.density))
 
 
-def _gresho(tmp_path, scheme, bulk=0.0):
-    run_dir = tmp_path / f"gresho_{scheme}_{bulk:g}"
-    overrides = [f"Hydro:scheme:{scheme}", "Restarts:enable:false", "InitialConditions:parameters:n:32",
-                 f"InitialConditions:parameters:bulk_velocity:{bulk}", "Snapshots:delta_time:1.0"]
+def _gresho(tmp_path, scheme, bulk=0.0, n=32, extra=()):
+    run_dir = tmp_path / f"gresho_{scheme}_{bulk:g}_{n}_{len(extra)}"
+    overrides = [f"Hydro:scheme:{scheme}", "Restarts:enable:false", f"InitialConditions:parameters:n:{n}",
+                 f"InitialConditions:parameters:bulk_velocity:{bulk}", "Snapshots:delta_time:1.0", *extra]
     Simulation(load_config("configs/gresho_2d.yaml", overrides), output_dir=str(run_dir), progress=False).run()
     return compare_exact([str(run_dir)])["runs"][0]
 
@@ -56,3 +56,11 @@ def test_gresho_2d_dtfe_beats_sph(tmp_path):
     moving = _gresho(tmp_path, "dtfe", 3.0)
     assert dtfe["l1_vphi"] < min(0.5 * sph["l1_vphi"], dtfe["arepo_threshold"])
     assert moving["l1_vphi"] == pytest.approx(dtfe["l1_vphi"], rel=1e-9)
+
+
+def test_residual_viscosity_removes_gresho_noise(tmp_path):
+    """docs/noise.md §7: at N_1D = 64, t = 1, the default L1(v_phi) is 0.0135-0.0150 (three time steps), without
+    the residual viscosity 0.0197; the run-to-run scatter of such runs is ~5 %, so the bound is 0.85x."""
+    default = _gresho(tmp_path, "dtfe", n=64)
+    without = _gresho(tmp_path, "dtfe", n=64, extra=["Hydro:residual_viscosity:0"])
+    assert default["l1_vphi"] < 0.85 * without["l1_vphi"]
