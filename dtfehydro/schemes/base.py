@@ -25,7 +25,7 @@ class ForceTerms(NamedTuple):
     viscosity: np.ndarray  #: artificial-viscosity term (DTFE: q_m per simplex; VPH: q per face; SPH: Pi_ij)
     heating: np.ndarray | None = None  #: velocity-independent m_i du_i/dt (artificial conduction), or None
     shape: object = None   #: the regularisation's frozen weights and faces (docs/noise.md §3), or None
-    friction: object = None  #: the velocity diffusion's per-piece forces (docs/noise.md §7), or None
+    friction: object = None  #: the residual viscosity's per-piece frictions (docs/noise.md §7), or None
 
 
 class HydroScheme(ABC):
