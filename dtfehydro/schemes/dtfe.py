@@ -69,7 +69,7 @@ class DTFEGeometry:
     W: np.ndarray           # contiguous Voronoi volumes W_i (N,)
     density: np.ndarray     # rho_i (N,)
     faces: VoronoiFaces | None = None  # the Voronoi faces, when conduction or regularisation need them
-    mass: np.ndarray | None = None     # m_i (N,), for densities with a volume offset
+    mass: np.ndarray | None = None     # m_i (N,): the densities with a volume offset and the lengths
     positions: np.ndarray | None = None  # x_i (N, D), to build the faces on demand
     conduction_pairs: tuple | None = None  # (i, j, G_ij) of the thermal conduction, built on demand
     particle_sum: object = None  # sum over all particles of a per-particle array (None: np.sum; set across ranks)
@@ -83,9 +83,12 @@ class DTFEGeometry:
 
     @property
     def lengths(self):
-        """Per-particle length (W_i/(D+1))^(1/D) used by the time-step criterion."""
+        """Per-particle length (m_i/rho_i)^(1/D) of the time step, the switches and the offset relaxation:
+        (W_i/(D+1))^(1/D), or with a volume offset that of the effective volume W_i + (D+1) delta_i, which sets
+        the particle's pressure response (docs/noise.md §4; the raw W_i of a particle squeezed by flips can be
+        20x smaller and would set a needlessly short step)."""
         d = self.tess.dim
-        return (self.W / (d + 1)) ** (1.0 / d)
+        return (self.mass / self.density) ** (1.0 / d)
 
     def total(self, values):
         """The sum over all particles of values (N,) in particle order (:func:`~dtfehydro.parallel.reductions.
@@ -182,6 +185,8 @@ class DTFEScheme(HydroScheme):
 
     def update_auxiliary(self, geo, u, v, aux, dt_previous):
         """Evolve the switches and relax the volume offsets at the start of a step."""
+        if self.flip_relaxation > 0.0:  # a geometry built from the positions alone (a restart) takes the offsets
+            self._offset_density(geo, aux)  # first, so the lengths are the same as in an uninterrupted run
         c = self.sound_speed(geo, u)
         self.noise.update(self.velocity_divergence(geo, v), geo, geo.faces, c, u, aux, dt_previous)
         if self.flip_relaxation > 0.0:
@@ -313,5 +318,4 @@ class DTFEScheme(HydroScheme):
         vsig = c * (1.0 + self.C1) + 2.0 * self.C2 * geo.lengths * np.maximum(-div, 0.0)
         if geo.faces is None:
             return vsig
-        return self.noise.signal_speed(geo, geo.faces, self.pressure(geo, u), v,
-                                       geo.density * geo.W / (geo.tess.dim + 1), vsig)
+        return self.noise.signal_speed(geo, geo.faces, self.pressure(geo, u), v, geo.mass, vsig)
