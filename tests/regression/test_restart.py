@@ -13,6 +13,7 @@ from dtfehydro.config import load_config
 from dtfehydro.io import checkpoint as ckpt
 from dtfehydro.io.snapshot import read_snapshot
 from dtfehydro.schemes import SCHEMES
+from dtfehydro.schemes.dtfe import VOLUME_OFFSET
 from dtfehydro.simulation.driver import Simulation
 
 
@@ -182,12 +183,12 @@ def test_time_step_collapse_stops_cleanly_with_checkpoint(tmp_path):
 
 @pytest.mark.parametrize("scheme", ["dtfe", "vph", "sph"])
 def test_restart_continues_the_switches_exactly(tmp_path, scheme):
-    """With the shock switch, conduction and regularisation (their per-particle fields live in the checkpoint)
-    a restarted 2D run equals the uninterrupted one bitwise."""
+    """With the shock switch, conduction, regularisation and (DTFE) the flip offsets (their per-particle fields
+    live in the checkpoint) a restarted 2D shear flow equals the uninterrupted one bitwise."""
     noise = {"viscosity_switch": True} if scheme == "sph" else {
         "viscosity_switch": True, "conduction": 0.5, "regularisation": 0.05, "flip_remap": 0.5 if scheme == "dtfe" else 0.0}
     path = _config(tmp_path, scheme, Hydro={"adiabatic_index": 5 / 3, **noise},
-                   InitialConditions={"generator": "gresho", "parameters": {"dim": 2, "n": 24}},
+                   InitialConditions={"generator": "kelvin_helmholtz", "parameters": {"n": 24}},
                    TimeIntegration={"time_end": 0.02}, Snapshots={"delta_time": 0.01},
                    Restarts={"delta_time": 0.004, "keep": 50})
     full = Simulation(load_config(path), output_dir=str(tmp_path / "full"), progress=False)
@@ -195,6 +196,8 @@ def test_restart_continues_the_switches_exactly(tmp_path, scheme):
     middle = ckpt.checkpoint_files(tmp_path / "full" / "restart")[2]
     sim = Simulation.from_checkpoint(middle, output_dir=str(tmp_path / "again"), progress=False)
     assert sim.state.aux and 0.0 < sim.state.dt_previous
+    if scheme == "dtfe":  # the shear flips the tessellation, so the offsets (and the lengths they set) are live
+        assert np.count_nonzero(sim.state.aux[VOLUME_OFFSET]) > len(sim.state.m) // 2
     sim.run()
     assert _same(tmp_path / "full" / "snapshot_0002.hdf5", tmp_path / "again" / "snapshot_0002.hdf5")
     a, b = read_snapshot(tmp_path / "full" / "snapshot_0002.hdf5"), read_snapshot(tmp_path / "again" / "snapshot_0002.hdf5")
