@@ -55,7 +55,7 @@ OFFSET_BOUNDS = (-0.95, 20.0)
 
 def _stable_friction(alpha):
     """The residual viscosity is explicit and has no time-step term of its own: with the CFL step its rate
-    obeys dt K_i <= 1.5 alpha (measured, docs/noise.md §7), so alpha <= 0.5 keeps dt K_i <= 0.75."""
+    obeys dt K_i <= 1.6 alpha (measured, docs/noise.md §7-8), so alpha <= 0.5 keeps dt K_i <= 0.8."""
     return None if 0.0 <= alpha <= 0.5 else "must be in [0, 0.5] (the explicit friction's stability limit)"
 
 
@@ -138,7 +138,7 @@ class DTFEScheme(HydroScheme):
 
     def __init__(self, gamma, viscosity_C1=0.25, viscosity_C2=1.0, tessellation="auto", retriangulation="kinetic",
                  viscosity_switch=None, viscosity_switch_min=0.05, viscosity_switch_decay=0.1, conduction=0.5,
-                 conduction_switch=True, regularisation=0.0, flip_remap=0.0, flip_relaxation=30.0,
+                 conduction_switch=True, regularisation=0.0, flip_remap=0.0, flip_relaxation=100.0,
                  residual_viscosity=0.02):
         super().__init__(gamma)
         self.C1 = float(viscosity_C1)

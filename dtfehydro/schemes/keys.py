@@ -50,7 +50,7 @@ FLIP_REMAP_KEYS = {
     "flip_remap": Key(float, 0.0, _fraction, doc="DTFE: where a re-triangulation changes a particle's star volume, "
                                                  "keep this fraction (0..1) of its pressure instead of its u "
                                                  "(energy conserved; 0: off)"),
-    "flip_relaxation": Key(float, 30.0, non_negative, doc="DTFE: absorb the jump of a particle's star volume at a "
+    "flip_relaxation": Key(float, 100.0, non_negative, doc="DTFE: absorb the jump of a particle's star volume at a "
                                                          "topology change in a volume offset that relaxes back "
                                                          "over this many l_i/c_i (0: off, the jump acts at once)"),
 }

@@ -49,7 +49,7 @@ def gresho_runs(tmp_path_factory):
 
 
 def test_gresho_2d_l1_vphi_and_galilean_invariance(gresho_runs, capsys):
-    """DTFE, N = 288, t = 0.2: L1(v_phi) = 0.0147 measured (bound 0.022; SPH gives 0.129, DTFE with
+    """DTFE, N = 288, t = 0.2: L1(v_phi) = 0.0141 measured (bound 0.022; SPH gives 0.129, DTFE with
     viscosity_C1 = 4 gives 0.028, VPH 0.036; without the residual viscosity 0.0125: at three spacings between
     the kinks of v_phi its friction smooths the profile, docs/noise.md §7). With a bulk flow v_x = 1 the error is the same to round-off
     (measured relative difference 2e-15), the kinetic energy is raised by exactly M v^2/2, the momentum is M v,
@@ -83,9 +83,10 @@ def _sedov_kinetic_fraction(gamma):
 
 def test_sedov_3d_shock_radius_and_energy(tmp_path, capsys):
     """2 x 2 x 2 tiles of a 512-particle glass (4,096 particles, R = 5.6 mean spacings at t = 0.05): shock radius
-    +4.1 % measured (bound 6.5 %; SPH +13 %; +2.7 % with the narrower flip-offset bound [-0.5, 1] of
-    docs/noise.md §6, which is worse at 64k), L1 of the shell-mean density below 0.3 (SPH 0.41); energy and momentum conserved to round-off; the kinetic share of the energy
-    0.2740 against the self-similar 0.2828 (-3.1 %, bound 4.5 %; without the residual viscosity -1.2 %, SPH
+    +3.7 % measured (bound 6.5 %; SPH +13 %; +2.7 % with the narrower flip-offset bound [-0.5, 1] of
+    docs/noise.md §6, which is worse at 64k), L1 of the shell-mean density 0.23 (bound 0.3; SPH 0.41); energy and
+    momentum conserved to round-off; the kinetic share of the energy
+    0.2744 against the self-similar 0.2828 (-2.9 %, bound 4.5 %; without the residual viscosity -1.2 %, SPH
     -1.1 %; at 64,000 particles its friction moves the share by -0.8 %, docs/noise.md §7)."""
     glass = tmp_path / "glass_3d_512.hdf5"
     run = _run("sedov_3d.yaml", tmp_path / "sedov",

@@ -34,7 +34,7 @@ def test_sod_3d_small(tmp_path):
     small = ["InitialConditions:parameters:glass_n:128", "InitialConditions:parameters:glass_file:"]
     dtfe = _sod(tmp_path, "configs/sod_3d.yaml", "dtfe", small)
     sph = _sod(tmp_path, "configs/sod_3d.yaml", "sph", small)
-    # measured (docs/noise.md): DTFE 0.0165 per particle, 0.0145 binned; SPH 0.0128, 0.0123
+    # measured (docs/noise.md §8): DTFE 0.0147 per particle, 0.0142 binned; SPH 0.0128, 0.0123
     assert dtfe["n"] > 5000 and dtfe["l1"]["density"] < 0.025 and dtfe["l1_binned"] < 0.021
     assert sph["l1"]["density"] < 0.016 and sph["l1_binned"] < 0.016
     snap = read_snapshot(dtfe["file"])
@@ -59,8 +59,8 @@ def test_gresho_2d_dtfe_beats_sph(tmp_path):
 
 
 def test_residual_viscosity_removes_gresho_noise(tmp_path):
-    """docs/noise.md §7: at N_1D = 64, t = 1, the default L1(v_phi) is 0.0135-0.0150 (three time steps), without
-    the residual viscosity 0.0197; the run-to-run scatter of such runs is ~5 %, so the bound is 0.85x."""
+    """docs/noise.md §7-8: at N_1D = 64, t = 1, the default L1(v_phi) is 0.0105-0.0111 (three time steps), without
+    the residual viscosity 0.0150; the run-to-run scatter of such runs is ~5 %, so the bound is 0.85x."""
     default = _gresho(tmp_path, "dtfe", n=64)
     without = _gresho(tmp_path, "dtfe", n=64, extra=["Hydro:residual_viscosity:0"])
     assert default["l1_vphi"] < 0.85 * without["l1_vphi"]

@@ -183,7 +183,7 @@ def test_flip_relaxation_keeps_the_density_continuous_and_the_volume_exact():
     st = State(rng.random((n, d)), 0.5 * rng.standard_normal((n, d)), np.full(n, 1.0 / n),
                rng.uniform(0.5, 2.0, n), np.arange(n, dtype=np.uint64), np.ones(d))
     scheme = DTFEScheme(5 / 3)
-    assert scheme.flip_relaxation == 30.0 and "VolumeOffset" not in DTFEScheme(5 / 3, flip_relaxation=0.0).auxiliary_fields()
+    assert scheme.flip_relaxation == 100.0 and "VolumeOffset" not in DTFEScheme(5 / 3, flip_relaxation=0.0).auxiliary_fields()
     integ = Integrator(scheme, cfl=0.3)
     c0 = conserved(st)
     for _ in range(10):
