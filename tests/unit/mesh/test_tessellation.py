@@ -3,7 +3,7 @@ import itertools
 
 import numpy as np
 import pytest
-from scipy.spatial import Delaunay
+from scipy.spatial import Delaunay, cKDTree
 
 from dtfehydro import delaunay, dtfe_density, dtfe_interpolate
 from dtfehydro.ics.glass import make_glass
@@ -50,8 +50,8 @@ def test_periodic_simplices_are_delaunay(d):
     cen, rad = circumspheres(vx)
     shifts = np.array(list(itertools.product((-1, 0, 1), repeat=d)), dtype=float)
     images = (x[None, :, :] + shifts[:, None, :]).reshape(-1, d)
-    dist = np.linalg.norm(images[None, :, :] - cen[:, None, :], axis=2)
-    assert np.all(dist >= rad[:, None] * (1 - 1e-9))
+    nearest, _ = cKDTree(images).query(cen)  # the closest of all 3^D images of every particle
+    assert np.all(nearest >= rad * (1 - 1e-9))
     # and the set equals the real-particle part of a brute-force 3^D tiling
     tri = Delaunay(images)
     orig = np.tile(np.arange(len(x)), len(shifts))
