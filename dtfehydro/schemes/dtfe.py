@@ -85,7 +85,7 @@ class DTFEGeometry:
     def lengths(self):
         """Per-particle length (m_i/rho_i)^(1/D) of the time step, the switches and the offset relaxation:
         (W_i/(D+1))^(1/D), or with a volume offset that of the effective volume W_i + (D+1) delta_i, which sets
-        the particle's pressure response (docs/noise.md §4; the raw W_i of a particle squeezed by flips can be
+        the particle's pressure response (docs/noise.md §8; the raw W_i of a particle squeezed by flips can be
         20x smaller and would set a needlessly short step)."""
         d = self.tess.dim
         return (self.mass / self.density) ** (1.0 / d)

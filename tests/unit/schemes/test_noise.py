@@ -1,7 +1,8 @@
 """Noise control of the tessellation schemes (docs/noise.md): the regularisation is the exact gradient of
 its energy, conduction conserves energy and smooths u, the residual viscosity leaves linear flows alone and
 damps noise exactly conservatively, the shock switch fires ahead of shocks and decays, the DTFE flip remap
-conserves energy and keeps pressures, and everything together conserves exactly."""
+conserves energy and keeps pressures, the flip offsets set the time step through the effective volumes, and
+everything together conserves exactly."""
 import numpy as np
 import pytest
 
@@ -9,7 +10,7 @@ from dtfehydro.ics.lattices import hexagonal_lattice
 from dtfehydro.integrator import Integrator, State, conserved
 from dtfehydro.mesh.tessellation import delaunay
 from dtfehydro.mesh.voronoi import VoronoiFaces
-from dtfehydro.schemes.conduction import conduction_rate
+from dtfehydro.schemes.conduction import conduction_rate, conduction_signal_speed
 from dtfehydro.schemes.dtfe import DTFEScheme
 from dtfehydro.schemes.faces import normal_velocities
 from dtfehydro.schemes.regularisation import shape_forces, shape_measure
@@ -218,6 +219,41 @@ def test_flip_relaxation_keeps_the_density_continuous_and_the_volume_exact():
     share = (effective - (w_moved + (d + 1) * before))[inside] / geo2.W[inside]
     assert np.ptp(share) < 1e-12 and abs(share[0]) < 1e-2
     assert np.allclose(geo2.density, (d + 1) * st.m / effective, rtol=1e-12)
+
+    # the time step sees the effective volumes (docs/noise.md §8): the lengths are their sides
+    assert np.allclose(geo2.lengths, (effective / (d + 1)) ** (1 / d), rtol=1e-12)
+
+
+def test_time_step_of_effective_volumes_ignores_the_raw_stars():
+    """docs/noise.md §8: offsets that make every effective volume V/N give every particle the length (V/N)^(1/D)
+    and the time step of that uniform medium, however irregular the raw stars W_i; the conduction's stability
+    limit divides by the particle masses, so with equal u (no conduction flux) the step does not depend on W_i."""
+    from dtfehydro.schemes.dtfe import VOLUME_OFFSET
+
+    rng = np.random.default_rng(12)
+    k, d = 11, 3
+    grid = (np.stack(np.meshgrid(*[np.arange(k)] * d, indexing="ij"), -1).reshape(-1, d) + 0.5) / k
+    x = np.mod(grid + rng.uniform(-0.3, 0.3, grid.shape) / k, 1.0)  # a jittered lattice: offsets within bounds
+    n = len(x)
+    m, u, v = np.full(n, 1.0 / n), np.ones(n), np.zeros((n, d))
+    scheme = DTFEScheme(5 / 3)
+    geo = scheme.geometry(x, m, np.ones(d))
+    aux = {VOLUME_OFFSET: (d + 1) / n / (d + 1) - geo.W / (d + 1)}  # W_i + (D+1) delta_i = (D+1) V/N
+    scheme._offset_density(geo, aux)
+    assert np.ptp(geo.W) > 0.5 * geo.W.mean()  # irregular stars
+    assert np.allclose(geo.lengths, (1.0 / n) ** (1 / d), rtol=1e-12)
+    vsig = scheme.signal_speed(geo, u, v, aux)
+    c = scheme.sound_speed(geo, u)
+    assert np.allclose(vsig, c * (1.0 + scheme.C1), rtol=1e-12)  # at rest, equal pressures: the sound speed only
+    # moving: the conduction's limit l_i K_i / 2 with K_i its conductance over the particle mass m_i
+    v = 1.0 * rng.standard_normal((n, d))
+    w = normal_velocities(geo.faces.ends, geo.faces.separation, geo.faces.distance, v)
+    alpha = scheme.noise.conduct.maximum
+    limit = conduction_signal_speed(geo.faces, geo.density, scheme.pressure(geo, u), m, alpha, w, geo.lengths)
+    div = scheme.velocity_divergence(geo, v)
+    hydro = c * (1.0 + scheme.C1) + 2.0 * scheme.C2 * geo.lengths * np.maximum(-div, 0.0)
+    assert np.mean(limit > hydro) > 0.1  # the conduction sets part of the step
+    assert np.allclose(scheme.signal_speed(geo, u, v, aux), np.maximum(hydro, limit), rtol=1e-12)
 
 
 def test_regularisation_force_on_a_relaxed_glass():
