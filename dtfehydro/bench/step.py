@@ -81,7 +81,8 @@ def bench_step(n, dim, steps=3, seed=0, gamma=GAMMA_ATOMIC):
     """Seconds per KDK step of the DTFE and SPH schemes on the same particles, split by scheme stage.
 
     Each step is one geometry (kinetic re-triangulation or neighbour search, with densities), two force
-    and two energy-equation evaluations and one time-step estimate; the initial geometry is not timed.
+    and two energy-equation evaluations and one time-step estimate; a first step at the same size is not timed
+    (it holds the process's first touch of its memory, which a long run pays once).
     The DTFE geometry's parts (with a triangulation rebuilt from scratch), a radiative update and a
     snapshot write are timed once on the same particles.
     """
@@ -98,7 +99,7 @@ def bench_step(n, dim, steps=3, seed=0, gamma=GAMMA_ATOMIC):
         timed = _TimedScheme(scheme)
         integ = Integrator(timed)
         state = random_flow(n, dim, seed, gamma)
-        integ.geometry(state)
+        integ.step(state, integ.timestep(state))  # untimed: the process's first touch of its memory at this size
         timed.timer = StageTimer()
         t0 = time.perf_counter()
         for _ in range(steps):
