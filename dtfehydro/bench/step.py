@@ -82,7 +82,7 @@ def bench_step(n, dim, steps=3, seed=0, gamma=GAMMA_ATOMIC):
 
     Each step is one geometry (kinetic re-triangulation or neighbour search, with densities), two force
     and two energy-equation evaluations and one time-step estimate; a first step at the same size is not timed
-    (it holds the process's first touch of its memory, which a long run pays once).
+    (it holds the process's first touch of the memory it needs at that size).
     The DTFE geometry's parts (with a triangulation rebuilt from scratch), a radiative update and a
     snapshot write are timed once on the same particles.
     """
