@@ -10,19 +10,23 @@ from numba import njit, prange
 
 
 @njit(cache=True, parallel=True)
-def normal_velocities(ends, sep, dist, v):
-    """w = (v_j - v_i) . e_ij per piece (M, E); w < 0 for an approaching pair."""
-    m, ne = dist.shape
-    d = sep.shape[2]
+def relative_projections(ends, vec, v):
+    """vec_ij . (v_j - v_i) per piece (M, E), for per-piece vectors vec (M, E, D)."""
+    m, ne, d = vec.shape
     out = np.empty((m, ne))
     for s in prange(m):
         for e in range(ne):
             i, j = ends[s, e, 0], ends[s, e, 1]
             acc = 0.0
             for c in range(d):
-                acc += (v[j, c] - v[i, c]) * sep[s, e, c]
-            out[s, e] = acc / dist[s, e]
+                acc += (v[j, c] - v[i, c]) * vec[s, e, c]
+            out[s, e] = acc
     return out
+
+
+def normal_velocities(ends, sep, dist, v):
+    """w = (v_j - v_i) . e_ij per piece (M, E); w < 0 for an approaching pair."""
+    return relative_projections(ends, sep, v) / dist
 
 
 @njit(cache=True, parallel=True)

@@ -17,6 +17,8 @@ end, so total energy is exact.
 import numpy as np
 from numba import njit, prange
 
+from .faces import relative_projections
+
 
 @njit(cache=True, parallel=True)
 def _star_gradients(ptr, idx, simplices, gradients, v, W):
@@ -57,21 +59,6 @@ def _frictions(ends, area, sep, rho, c, G, v, alpha):
     return f
 
 
-@njit(cache=True, parallel=True)
-def _friction_work(ends, f, v):
-    """Half the work f_ij . (v_j - v_i) of every piece's friction (M, E), for each of its ends."""
-    m, ne, d = f.shape
-    out = np.empty((m, ne))
-    for s in prange(m):
-        for e in range(ne):
-            i, j = ends[s, e, 0], ends[s, e, 1]
-            acc = 0.0
-            for a in range(d):
-                acc += f[s, e, a] * (v[j, a] - v[i, a])
-            out[s, e] = 0.5 * acc
-    return out
-
-
 def particle_gradients(geo, v):
     """G_i (N, D, D): the volume-weighted mean over the simplices around particle i of their exact linear
     velocity gradients, V_m grad v_m = sum_k v_k (x) dV_m/dx_k. On a rank of a distributed run the halo
@@ -105,5 +92,5 @@ def residual_forces(geo, faces, rho, c, v, alpha):
 def residual_heating(faces, f, v):
     """m_i du_i/dt: the work f_ij . (v_j - v_i) of the frozen per-piece frictions f at velocities v, half to
     each end."""
-    w = _friction_work(faces.ends, f, np.ascontiguousarray(v, dtype=np.float64))
+    w = 0.5 * relative_projections(faces.ends, f, np.ascontiguousarray(v, dtype=np.float64))
     return faces.sum(w, w)
