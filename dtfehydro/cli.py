@@ -321,7 +321,7 @@ def _cmd_bench(args):
         print(json.dumps(rows, indent=2)) if args.json else _print_scaling(rows, args.out)
         return 0
     if args.what == "kinetic":
-        result = bench_kinetic(args.n, steps=args.steps, seed=args.seed, flow=args.flow)
+        result = bench_kinetic(args.n, steps=args.steps, seed=args.seed, flow=args.flow, dim=args.dim)
         print(json.dumps(result, indent=2)) if args.json else _print_kinetic(result)
         return 0
     if args.what == "grid":
@@ -569,6 +569,7 @@ def _add_bench_commands(sub):
                                      "in a smooth Mach 1 flow (or uncorrelated Mach 0.1 velocities), tessellated by "
                                      "a kinetic update of the previous step and by a rebuild; times and equality.")
     bk.add_argument("--n", type=int, default=64000)
+    bk.add_argument("--dim", type=int, choices=(2, 3), default=3)
     bk.add_argument("--steps", type=int, default=5, help="hydro steps (default 5)")
     bk.add_argument("--flow", choices=("smooth", "random"), default="smooth")
     _bench_options(bk)

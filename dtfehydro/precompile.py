@@ -112,7 +112,7 @@ def _dtfe_and_vph_steps():
 
 
 def _kinetic():
-    """The kinetic updates of the 3D periodic tessellation."""
+    """The kinetic updates of the periodic tessellation (the same kernels in 2D and 3D)."""
     compile_kinetic()
 
 

@@ -13,7 +13,7 @@ from .flows import random_flow, smooth_flow
 
 def compile_kinetic():
     """Run every kernel of the kinetic updates once, outside the timings: moves of 3% of the spacing
-    give flips and inverted tetrahedra to remove and re-insert."""
+    give flips and inverted tetrahedra to remove and re-insert (the 2D updates run the same kernels)."""
     rng = np.random.default_rng(1)
     x = rng.random((4000, 3))
     tessellate = Tessellator()
@@ -22,8 +22,8 @@ def compile_kinetic():
         x = wrap(x + 0.002 * rng.standard_normal(x.shape), 1.0)
 
 
-def bench_kinetic(n, steps=5, seed=0, flow="smooth", gamma=GAMMA_ATOMIC):
-    """Kinetic update against rebuild of the 3D periodic tessellation at CFL-limited moves.
+def bench_kinetic(n, steps=5, seed=0, flow="smooth", gamma=GAMMA_ATOMIC, dim=3):
+    """Kinetic update against rebuild of the periodic tessellation (D = ``dim``) at CFL-limited moves.
 
     The positions come from DTFE hydro steps (time step from the CFL condition) of random particles in a
     smooth Mach 1 flow (``flow="smooth"``) or with uncorrelated Mach 0.1 velocities (``"random"``, the
@@ -32,7 +32,7 @@ def bench_kinetic(n, steps=5, seed=0, flow="smooth", gamma=GAMMA_ATOMIC):
     """
     if flow not in ("smooth", "random"):
         raise ValueError(f"flow must be 'smooth' or 'random', got {flow!r}")
-    state = smooth_flow(n, seed, gamma) if flow == "smooth" else random_flow(n, 3, seed, gamma)
+    state = smooth_flow(n, seed, gamma, dim=dim) if flow == "smooth" else random_flow(n, dim, seed, gamma)
     integ = Integrator(DTFEScheme(gamma, retriangulation="rebuild"))
     positions = [state.x.copy()]
     for _ in range(steps):
@@ -42,7 +42,7 @@ def bench_kinetic(n, steps=5, seed=0, flow="smooth", gamma=GAMMA_ATOMIC):
     kinetic, rebuild = Tessellator(), Tessellator(kinetic=False)
     kinetic(positions[0], state.box)
     rebuild(positions[0], state.box)
-    spacing = n ** (-1.0 / 3.0)
+    spacing = n ** (-1.0 / dim)
     rows = []
     for prev, x in zip(positions[:-1], positions[1:]):
         t0 = time.perf_counter()
@@ -59,7 +59,7 @@ def bench_kinetic(n, steps=5, seed=0, flow="smooth", gamma=GAMMA_ATOMIC):
                      **{k: kinetic.last.get(k, 0) for k in ("flips", "inverted", "removed", "created")},
                      "simplices": len(tr.simplices)})
     tk, tr = (float(np.mean([r[k] for r in rows])) for k in ("kinetic [s]", "rebuild [s]"))
-    return {"n": n, "flow": flow, "steps": rows, "summary": {
+    return {"n": n, "dim": dim, "flow": flow, "steps": rows, "summary": {
         "kinetic update [s]": round(tk, 4), "rebuild [s]": round(tr, 4), "rebuild / kinetic": round(tr / tk, 2),
         "all equal to the rebuild": all(r["equal"] for r in rows),
         "kinetic updates / steps": f"{kinetic.counts['kinetic']}/{steps}",

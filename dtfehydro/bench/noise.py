@@ -37,7 +37,7 @@ def bench_noise(n, dim, steps=2, seed=0, gamma=GAMMA_ATOMIC):
     dict
         ``{"n", "dim", "steps", "rows": [{"method", "s/step", "relative to paper DTFE"}]}``.
     """
-    if dim == 3:
+    if dim > 1:
         compile_kinetic()
     rows = []
     for label, name, keys in VARIANTS:

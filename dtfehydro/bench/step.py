@@ -89,7 +89,7 @@ def bench_step(n, dim, steps=3, seed=0, gamma=GAMMA_ATOMIC):
     if steps < 1:
         raise ValueError(f"steps must be >= 1, got {steps}")
     schemes = (DTFEScheme(gamma), SPHScheme(gamma))
-    if dim == 3:
+    if dim > 1:
         compile_kinetic()
     for scheme in schemes:  # compile the numba kernels outside the timings
         warm = random_flow(500, dim, seed + 1, gamma)

@@ -1,18 +1,20 @@
-"""Kinetic re-triangulation of periodic 3D Delaunay tessellations between steps (paper Sect. 5).
+"""Kinetic re-triangulation of periodic 2D and 3D Delaunay tessellations between steps (paper Sect. 5).
 
 In a time step every particle moves a small fraction of its spacing and only a few per cent of the
-tetrahedra change, so :class:`KineticMesh` updates the previous step's periodic tetrahedra (vertex
+simplices change, so :class:`KineticMesh` updates the previous step's periodic simplices (vertex
 particles, their image offsets and the neighbour across every face) instead of building new ones
-(docs/tessellation.md §3):
+(docs/tessellation.md §3). In 2D the simplices are triangles and their faces edges; the code and its
+names speak of tetrahedra, and every kernel serves both dimensions (D = ``points.shape[1]``):
 
 1. *scan* (parallel): the orientation of every tetrahedron and the in-sphere test of every face at the
    new positions;
 2. *inverted tetrahedra* (a particle crossed a face): one particle of each, the one that moved most
-   against the other three, is removed at its *old* position, where the tessellation is Delaunay. The
+   against the others, is removed at its *old* position, where the tessellation is Delaunay. The
    hole left by its star is refilled with the Delaunay tetrahedra of the hole's particles that lie
    inside it (a local Bowyer-Watson and a flood fill from the hole's faces); refilled tetrahedra that
    invert at the new positions have a particle removed in turn;
-3. *Lawson flips* (2-3 and 3-2) at the new positions until every face is locally Delaunay;
+3. *Lawson flips* (2-3 and 3-2 in 3D, 2-2 in 2D) at the new positions until every face is locally
+   Delaunay;
 4. the removed particles are inserted back at their new positions: the tetrahedra whose circumsphere
    holds one of them are refilled the same way.
 
@@ -39,9 +41,10 @@ _CHUNK = 4096     # tetrahedra per parallel work item
 _NONE = np.empty(0, dtype=np.int64)
 _OFF = 16         # bias of a packed image offset (5 bits per component)
 
-#: The periodic tetrahedra at connectivity coordinates ``points`` (N, 3) in a box of sides ``box`` (3,).
-#: Per tetrahedron slot: ``vertex`` (cap, 4) int32 particle of each vertex, ``offset`` (cap, 4, 3) int8 its
-#: image in box units, ``neighbour`` (cap, 4) int32 the tetrahedron across the face opposite each vertex,
+#: The periodic tetrahedra (triangles in 2D) at connectivity coordinates ``points`` (N, D) in a box of sides
+#: ``box`` (D,). Per slot: ``vertex`` (cap, D+1) int32 particle of each vertex, ``offset`` (cap, D+1, 3) int8
+#: its image in box units (the third component 0 in 2D), ``neighbour`` (cap, D+1) int32 the tetrahedron across
+#: the face opposite each vertex; a face is encoded as 4 * slot + vertex in both dimensions;
 #: ``alive`` and ``created`` (during this update) flags; ``free`` the stack of freed slots and ``meta`` =
 #: [slots in use, free count]. Parallel kernels take the fields they write out of the tuple before their
 #: prange loop: numba drops writes made through ``mesh.<field>[...]`` inside a prange body.
@@ -52,6 +55,12 @@ TetMesh = namedtuple("TetMesh", ["points", "box", "vertex", "offset", "neighbour
 FlipWork = namedtuple("FlipWork", ["lid", "loff", "new", "removed", "shift", "outer", "slots", "signs"])
 
 
+@njit(cache=True, inline="always")
+def _scratch(mesh):
+    """Coordinate rows of one tetrahedron and one more point (D + 2 rows)."""
+    return np.empty((mesh.points.shape[1] + 2, mesh.points.shape[1]))
+
+
 # ------------------------------------------------------------------------------------------ helpers
 
 @njit(cache=True, inline="always")
@@ -59,13 +68,14 @@ def _put(q, r, points, box, v, o0, o1, o2):
     """Row r of the scratch array q: point v at image offset (o0, o1, o2)."""
     q[r, 0] = points[v, 0] + o0 * box[0]
     q[r, 1] = points[v, 1] + o1 * box[1]
-    q[r, 2] = points[v, 2] + o2 * box[2]
+    if q.shape[1] == 3:
+        q[r, 2] = points[v, 2] + o2 * box[2]
 
 
 @njit(cache=True, inline="always")
 def _put_tet(q, mesh, t):
-    """Rows 0-3 of q: the vertices of tetrahedron t."""
-    for a in range(4):
+    """Rows 0-D of q: the vertices of tetrahedron t."""
+    for a in range(mesh.vertex.shape[1]):
         _put(q, a, mesh.points, mesh.box, mesh.vertex[t, a], mesh.offset[t, a, 0], mesh.offset[t, a, 1],
              mesh.offset[t, a, 2])
 
@@ -73,7 +83,7 @@ def _put_tet(q, mesh, t):
 @njit(cache=True, inline="always")
 def _slot(nbr, u, t):
     """The slot of tetrahedron u whose face it shares with t (nbr: the neighbour array)."""
-    for k in range(4):
+    for k in range(nbr.shape[1]):
         if nbr[u, k] == t:
             return k
     return -1
@@ -82,9 +92,10 @@ def _slot(nbr, u, t):
 @njit(cache=True, inline="always")
 def _shift(mesh, t, j, u, dl):
     """dl = the image translation taking tetrahedron u's offsets into t's frame (u across t's face j)."""
-    a = (j + 1) & 3
+    nv = mesh.vertex.shape[1]
+    a = (j + 1) % nv
     v = mesh.vertex[t, a]
-    for b in range(4):
+    for b in range(nv):
         if mesh.vertex[u, b] == v:
             for c in range(3):
                 dl[c] = mesh.offset[t, a, c] - mesh.offset[u, b, c]
@@ -93,12 +104,12 @@ def _shift(mesh, t, j, u, dl):
 
 @njit(cache=True, inline="always")
 def _put_far(q, mesh, t, j, dl):
-    """Row 4 of q: the vertex of t's neighbour across face j that is not on the face, in t's frame."""
+    """Row D+1 of q: the vertex of t's neighbour across face j that is not on the face, in t's frame."""
     u = mesh.neighbour[t, j]
     k = _slot(mesh.neighbour, u, t)
     _shift(mesh, t, j, u, dl)
     off = mesh.offset
-    _put(q, 4, mesh.points, mesh.box, mesh.vertex[u, k], off[u, k, 0] + dl[0], off[u, k, 1] + dl[1],
+    _put(q, mesh.vertex.shape[1], mesh.points, mesh.box, mesh.vertex[u, k], off[u, k, 0] + dl[0], off[u, k, 1] + dl[1],
          off[u, k, 2] + dl[2])
 
 
@@ -108,7 +119,7 @@ def _face_bad(mesh, t, j, q, dl):
     inside t's circumsphere)?"""
     _put_tet(q, mesh, t)
     _put_far(q, mesh, t, j, dl)
-    return in_sphere(q, 4, 0, 1, 2, 3)
+    return in_sphere(q, mesh.vertex.shape[1], 0, 1, 2, 3)
 
 
 @njit(cache=True, inline="always")
@@ -140,7 +151,7 @@ def _store(mesh, g, lid, loff, verts):
     """Slot g becomes the new tetrahedron over the local points verts (ids lid, image offsets loff)."""
     mesh.alive[g] = True
     mesh.created[g] = True
-    for a in range(4):
+    for a in range(mesh.vertex.shape[1]):
         mesh.vertex[g, a] = lid[verts[a]]
         for c in range(3):
             mesh.offset[g, a, c] = loff[verts[a], c]
@@ -158,7 +169,14 @@ def _release(mesh, t):
 @njit(cache=True)
 def _face_of(vertex, offset, t, j):
     """(a, b, c, rel): vertex ids a < b < c of the face of t opposite slot j and the image offsets of b
-    and c relative to a, packed."""
+    and c relative to a, packed; in 2D (a, b, -1, rel) of the edge a < b."""
+    if vertex.shape[1] == 3:
+        s0, s1 = (j + 1) % 3, (j + 2) % 3
+        if vertex[t, s0] > vertex[t, s1]:
+            s0, s1 = s1, s0
+        o = offset
+        rb = _pack(o[t, s1, 0] - o[t, s0, 0], o[t, s1, 1] - o[t, s0, 1], 0)
+        return vertex[t, s0], vertex[t, s1], -1, rb
     s0, s1, s2 = (j + 1) & 3, (j + 2) & 3, (j + 3) & 3
     if vertex[t, s0] > vertex[t, s1]:
         s0, s1 = s1, s0
@@ -177,27 +195,27 @@ def _link(vertex, offset, n):
     """Neighbour of every tetrahedron across every face, by matching faces bucketed by their lowest
     particle; ok is False unless every face has exactly one partner and no tetrahedron repeats a
     particle or a neighbour."""
-    m = vertex.shape[0]
-    fa = np.empty((m, 4), dtype=np.int64)
-    fb = np.empty((m, 4), dtype=np.int64)
-    fc = np.empty((m, 4), dtype=np.int64)
-    fr = np.empty((m, 4), dtype=np.int64)
+    m, nv = vertex.shape
+    fa = np.zeros((m, 4), dtype=np.int64)
+    fb = np.zeros((m, 4), dtype=np.int64)
+    fc = np.zeros((m, 4), dtype=np.int64)
+    fr = np.zeros((m, 4), dtype=np.int64)
     for t in prange(m):
-        for j in range(4):
+        for j in range(nv):
             fa[t, j], fb[t, j], fc[t, j], fr[t, j] = _face_of(vertex, offset, t, j)
     ptr = np.zeros(n + 1, dtype=np.int64)
     for t in range(m):
-        for j in range(4):
+        for j in range(nv):
             ptr[fa[t, j] + 1] += 1
     for v in range(n):
         ptr[v + 1] += ptr[v]
     fill = ptr[:-1].copy()
-    faces = np.empty(4 * m, dtype=np.int64)
+    faces = np.empty(nv * m, dtype=np.int64)
     for t in range(m):
-        for j in range(4):
+        for j in range(nv):
             faces[fill[fa[t, j]]] = 4 * t + j
             fill[fa[t, j]] += 1
-    nbr = np.full((m, 4), -1, dtype=np.int32)
+    nbr = np.full((m, nv), -1, dtype=np.int32)
     bad = np.zeros(n, dtype=np.bool_)
     for v in prange(n):
         for x in range(ptr[v], ptr[v + 1]):
@@ -214,7 +232,7 @@ def _link(vertex, offset, n):
                 bad[v] = True
     ok = not bad.any()
     for t in range(m):
-        for a in range(4):
+        for a in range(nv):
             for b in range(a):
                 if vertex[t, a] == vertex[t, b] or nbr[t, a] == nbr[t, b]:
                     ok = False
@@ -224,11 +242,11 @@ def _link(vertex, offset, n):
 @njit(cache=True, parallel=True)
 def _orient_all(points, box, vertex, offset):
     """Make every tetrahedron positively oriented (swap slots 0 and 1 where it is not)."""
-    m = vertex.shape[0]
+    m, nv = vertex.shape
     for c in prange((m + _CHUNK - 1) // _CHUNK):
-        q = np.empty((5, 3))
+        q = np.empty((nv + 1, nv - 1))
         for t in range(c * _CHUNK, min(m, (c + 1) * _CHUNK)):
-            for a in range(4):
+            for a in range(nv):
                 _put(q, a, points, box, vertex[t, a], offset[t, a, 0], offset[t, a, 1], offset[t, a, 2])
             if orient(q, 0, 1, 2, 3) < 0:
                 vertex[t, 0], vertex[t, 1] = vertex[t, 1], vertex[t, 0]
@@ -240,21 +258,22 @@ def _orient_all(points, box, vertex, offset):
 def _move(mesh, ntet, s):
     """Carry the image offsets over a wrap of the particles: particle v moved by -s[v] boxes."""
     vertex, offset, alive = mesh.vertex, mesh.offset, mesh.alive  # (prange bodies must not write via mesh.)
+    nv, d = vertex.shape[1], s.shape[1]
     for t in prange(ntet):
         if alive[t]:
-            for a in range(4):
+            for a in range(nv):
                 v = vertex[t, a]
-                if s[v, 0] != 0 or s[v, 1] != 0 or s[v, 2] != 0:
-                    for k in range(3):
-                        offset[t, a, k] += s[v, k]
+                for k in range(d):
+                    offset[t, a, k] += s[v, k]
 
 
 @njit(cache=True, parallel=True)
 def _scan(mesh, ntet, inverted, bad):
     """Orientation of every tetrahedron and in-sphere test of every face (once) at the mesh's points."""
+    nv = mesh.vertex.shape[1]
     for c in prange((ntet + _CHUNK - 1) // _CHUNK):
-        q = np.empty((5, 3))
-        dl = np.empty(3, dtype=np.int64)
+        q = _scratch(mesh)
+        dl = np.zeros(3, dtype=np.int64)
         for t in range(c * _CHUNK, min(ntet, (c + 1) * _CHUNK)):
             inverted[t] = False
             for j in range(4):
@@ -263,10 +282,10 @@ def _scan(mesh, ntet, inverted, bad):
                 continue
             _put_tet(q, mesh, t)
             inverted[t] = orient(q, 0, 1, 2, 3) <= 0
-            for j in range(4):
+            for j in range(nv):
                 if mesh.neighbour[t, j] > t:
                     _put_far(q, mesh, t, j, dl)
-                    bad[t, j] = in_sphere(q, 4, 0, 1, 2, 3)
+                    bad[t, j] = in_sphere(q, nv, 0, 1, 2, 3)
 
 
 # -------------------------------------------------------------------------------------------- flips
@@ -285,16 +304,17 @@ def _outer_faces(mesh, nrem, ws):
     their local points, outer tetrahedron, its slot) in ws.outer; returns their number."""
     lid, loff, rem, rdl, ofc = ws.lid, ws.loff, ws.removed, ws.shift, ws.outer
     vertex, offset, nbr = mesh.vertex, mesh.offset, mesh.neighbour
+    nv = vertex.shape[1]
     nout = 0
     for r in range(nrem):
         tr = rem[r]
         bits = 0  # local point of each slot of tr, 3 bits per slot
-        for s in range(4):
-            for i in range(5):
+        for s in range(nv):
+            for i in range(nv + 1):
                 if lid[i] == vertex[tr, s] and loff[i, 0] == offset[tr, s, 0] + rdl[r, 0] \
                         and loff[i, 1] == offset[tr, s, 1] + rdl[r, 1] and loff[i, 2] == offset[tr, s, 2] + rdl[r, 2]:
                     bits |= i << (3 * s)
-        for s in range(4):
+        for s in range(nv):
             o = nbr[tr, s]
             inner = False
             for r2 in range(nrem):
@@ -302,7 +322,7 @@ def _outer_faces(mesh, nrem, ws):
             if inner:
                 continue
             mask = 0
-            for s2 in range(4):
+            for s2 in range(nv):
                 if s2 != s:
                     mask |= 1 << ((bits >> (3 * s2)) & 7)
             ofc[nout, 0], ofc[nout, 1], ofc[nout, 2] = mask, o, _slot(nbr, o, tr)
@@ -317,6 +337,7 @@ def _replace(mesh, nrem, nnew, ws, stack, nst):
     to each other and to the outer neighbours of the removed ones, and push their outer faces on the flip
     stack. Returns the new stack size, or -1 if the stack or the buffer is full."""
     new, ofc, slots, nbr = ws.new, ws.outer, ws.slots, mesh.neighbour
+    nv = mesh.vertex.shape[1]
     nout = _outer_faces(mesh, nrem, ws)
     for r in range(nrem):
         _release(mesh, ws.removed[r])
@@ -328,15 +349,15 @@ def _replace(mesh, nrem, nnew, ws, stack, nst):
         _store(mesh, g, ws.lid, ws.loff, new[i])
     masks = np.empty((3, 4), dtype=np.int64)
     for i in range(nnew):
-        for a in range(4):
-            masks[i, a] = _mask(new, i, a)
+        for a in range(nv):
+            masks[i, a] = _mask(new, i, a, nv)
     for i in range(nnew):
         g = slots[i]
-        for a in range(4):
+        for a in range(nv):
             mask = masks[i, a]
             linked = False
             for i2 in range(nnew):
-                for a2 in range(4):
+                for a2 in range(nv):
                     if i2 != i and not linked and masks[i2, a2] == mask:
                         nbr[g, a] = slots[i2]
                         linked = True
@@ -355,10 +376,10 @@ def _replace(mesh, nrem, nnew, ws, stack, nst):
 
 
 @njit(cache=True, inline="always")
-def _mask(new, i, a):
-    """Bit mask of the local points of the face of new tetrahedron i opposite its slot a."""
+def _mask(new, i, a, nv):
+    """Bit mask of the local points of the face of new tetrahedron i (nv vertices) opposite its slot a."""
     m = 0
-    for b in range(4):
+    for b in range(nv):
         if b != a:
             m |= 1 << new[i, b]
     return m
@@ -374,22 +395,24 @@ def _same(mesh, u, b, dl, lid, loff, i):
 
 @njit(cache=True)
 def _flip_points(mesh, t, j, u, q, ws):
-    """The five local points of the flip of face j of t with its neighbour u: the face's three vertices,
-    t's vertex opposite it and u's, in t's frame (ids and offsets in ws, coordinates in q rows 0-4)."""
+    """The D + 2 local points of the flip of face j of t with its neighbour u: the face's D vertices (0 to
+    D-1), t's vertex opposite it (D) and u's (D+1), in t's frame (ids and offsets in ws, coordinates in q)."""
     lid, loff, dl = ws.lid, ws.loff, ws.shift[1]
+    nv = mesh.vertex.shape[1]
+    d = nv - 1
     k = _slot(mesh.neighbour, u, t)
     _shift(mesh, t, j, u, dl)
-    for i in range(3):
-        s = (j + 1 + i) & 3
+    for i in range(d):
+        s = (j + 1 + i) % nv
         lid[i] = mesh.vertex[t, s]
         for c in range(3):
             loff[i, c] = mesh.offset[t, s, c]
-    lid[3] = mesh.vertex[t, j]
-    lid[4] = mesh.vertex[u, k]
+    lid[d] = mesh.vertex[t, j]
+    lid[d + 1] = mesh.vertex[u, k]
     for c in range(3):
-        loff[3, c] = mesh.offset[t, j, c]
-        loff[4, c] = mesh.offset[u, k, c] + dl[c]
-    for i in range(5):
+        loff[d, c] = mesh.offset[t, j, c]
+        loff[d + 1, c] = mesh.offset[u, k, c] + dl[c]
+    for i in range(d + 2):
         _put(q, i, mesh.points, mesh.box, lid[i], loff[i, 0], loff[i, 1], loff[i, 2])
 
 
@@ -429,16 +452,25 @@ def _plan_32(mesh, t, j, u, ws):
 @njit(cache=True)
 def _try_flip(mesh, t, j, stack, nst, q, ws):
     """Flip the non-locally-Delaunay face j of t: 2-3 if the segment between the two far vertices
-    crosses the face, 3-2 if it passes beside one edge shared by exactly three tetrahedra.
+    crosses the face, 3-2 if it passes beside one edge shared by exactly three tetrahedra; in 2D the 2-2
+    flip of the edge, if the segment between the far vertices crosses it.
     Returns (status, stack size): status 1 flipped, 0 blocked (for now), -1 buffer full."""
     new, rem, sg = ws.new, ws.removed, ws.signs
     u = mesh.neighbour[t, j]
     _flip_points(mesh, t, j, u, q, ws)
+    rem[0], rem[1] = t, u
+    if mesh.vertex.shape[1] == 3:  # 2D: edge 0-1, far vertices 2 (t) and 3 (u)
+        s0, s1 = orient(q, 2, 3, 0, 0), orient(q, 2, 3, 1, 0)
+        if s0 == 0 or s1 == 0 or s0 == s1:
+            return 0, nst
+        new[0, 0], new[0, 1], new[0, 2] = (2, 3, 0) if s0 > 0 else (3, 2, 0)
+        new[1, 0], new[1, 1], new[1, 2] = (2, 3, 1) if s1 > 0 else (3, 2, 1)
+        nst = _replace(mesh, 2, 2, ws, stack, nst)
+        return (1 if nst >= 0 else -1), nst
     for e in range(3):  # side of the segment 3-4 on which edge (e, e+1) of the face passes
         sg[e] = orient(q, 3, 4, e, (e + 1) % 3)
     if sg[0] == 0 or sg[1] == 0 or sg[2] == 0:
         return 0, nst
-    rem[0], rem[1] = t, u
     if sg[0] == sg[1] and sg[1] == sg[2]:  # 2-3
         nrem, nnew = 2, 3
         for e in range(3):
@@ -462,8 +494,8 @@ def _flips(mesh, stack, nst):
     """Lawson flips from the faces on the stack until none is left; blocked faces are retried while
     other flips make progress. Returns (number of flips, faces still blocked), (-1, -1) if a buffer
     filled up."""
-    q = np.empty((5, 3))
-    dl = np.empty(3, dtype=np.int64)
+    q = _scratch(mesh)
+    dl = np.zeros(3, dtype=np.int64)
     ws = _workspace()
     blocked = np.empty(64, dtype=np.int64)
     nflips = 0
@@ -541,7 +573,7 @@ def _refill_components(mesh, hole, pos, excl, add_ids, add_ref, stack, nst):
 def _component(mesh, hole, pos, seed, ncomp, comp_of, tau, comp):
     """The connected component of hole[seed] (numbered ncomp) into comp, each tetrahedron with its
     translation tau into the component frame; returns its size, -1 if it wraps around the box."""
-    dl = np.empty(3, dtype=np.int64)
+    dl = np.zeros(3, dtype=np.int64)
     nc = 1
     comp[0] = hole[seed]
     comp_of[seed] = ncomp
@@ -550,7 +582,7 @@ def _component(mesh, hole, pos, seed, ncomp, comp_of, tau, comp):
         t = comp[h]
         pt = pos[t]
         h += 1
-        for j in range(4):
+        for j in range(mesh.vertex.shape[1]):
             u = mesh.neighbour[t, j]
             pu = pos[u]
             if pu < 0:
@@ -575,12 +607,13 @@ def _local_points(mesh, comp, pos, tau, excl, add_ids, add_ref, comp_of, ncomp):
     the added particles whose tetrahedron add_ref lies in it: (sorted keys, particle ids, image offsets,
     coordinates), one row per local point."""
     vertex, offset, points, box = mesh.vertex, mesh.offset, mesh.points, mesh.box
-    keys = np.empty(4 * comp.shape[0] + add_ids.shape[0], dtype=np.int64)
+    nv, d = vertex.shape[1], points.shape[1]
+    keys = np.empty(nv * comp.shape[0] + add_ids.shape[0], dtype=np.int64)
     nk = 0
     for i in range(comp.shape[0]):
         t = comp[i]
         pt = pos[t]
-        for a in range(4):
+        for a in range(nv):
             if not excl[vertex[t, a]]:
                 keys[nk] = _pkey(vertex[t, a], offset[t, a, 0] + tau[pt, 0], offset[t, a, 1] + tau[pt, 1],
                                  offset[t, a, 2] + tau[pt, 2])
@@ -589,8 +622,8 @@ def _local_points(mesh, comp, pos, tau, excl, add_ids, add_ref, comp_of, ncomp):
         t = add_ref[i]
         if comp_of[pos[t]] == ncomp:
             e = add_ids[i]
-            o = np.empty(3, dtype=np.int64)
-            for c in range(3):  # the image of e nearest to the tetrahedron
+            o = np.zeros(3, dtype=np.int64)
+            for c in range(d):  # the image of e nearest to the tetrahedron
                 o[c] = np.int64(np.round((points[vertex[t, 0], c] + offset[t, 0, c] * box[c] - points[e, c])
                                          / box[c])) + tau[pos[t], c]
             keys[nk] = _pkey(e, o[0], o[1], o[2])
@@ -599,12 +632,12 @@ def _local_points(mesh, comp, pos, tau, excl, add_ids, add_ref, comp_of, ncomp):
     nl = keys.shape[0]
     lid = keys >> 15
     loff = np.empty((nl, 3), dtype=np.int64)
-    pts = np.empty((nl, 3))
+    pts = np.empty((nl, d))
     for i in range(nl):
         loff[i, 0] = ((keys[i] >> 10) & 31) - _OFF
         loff[i, 1] = ((keys[i] >> 5) & 31) - _OFF
         loff[i, 2] = (keys[i] & 31) - _OFF
-        for c in range(3):
+        for c in range(d):
             pts[i, c] = points[lid[i], c] + loff[i, c] * box[c]
     return keys, lid, loff, pts
 
@@ -636,7 +669,7 @@ def _refill_component(mesh, comp, pos, tau, keys, lid, loff, pts, stack, nst):
 @njit(cache=True)
 def _local_faces(lv, lalive, nl):
     """Faces of the local tessellation's real tetrahedra (no vertex of the initial simplex), sorted by
-    their vertex triple: (keys, 4 * tetrahedron + slot)."""
+    their vertices: (keys, 4 * tetrahedron + slot)."""
     nlt = lv.shape[0]
     fkey = np.empty(4 * nlt, dtype=np.int64)
     fid = np.empty(4 * nlt, dtype=np.int64)
@@ -644,8 +677,8 @@ def _local_faces(lv, lalive, nl):
     for s in range(nlt):
         if not lalive[s] or lv[s].max() >= nl:
             continue
-        for a in range(4):
-            fkey[nf] = _triple(lv[s, (a + 1) & 3], lv[s, (a + 2) & 3], lv[s, (a + 3) & 3], nl)
+        for a in range(lv.shape[1]):
+            fkey[nf] = _face_key(lv, s, a, nl)
             fid[nf] = 4 * s + a
             nf += 1
     order = np.argsort(fkey[:nf])
@@ -659,9 +692,10 @@ def _boundary_links(mesh, comp, pos, tau, keys, pts, lv, fkey, fid, inside, link
     and queued. Returns (number queued, hole volume, ok); not ok if a face is not in the local
     tessellation."""
     vertex, offset, nbr = mesh.vertex, mesh.offset, mesh.neighbour
+    nv = vertex.shape[1]
     nl = keys.shape[0]
-    q = np.empty((5, 3))
-    dl = np.empty(3, dtype=np.int64)
+    q = _scratch(mesh)
+    dl = np.zeros(3, dtype=np.int64)
     zero = np.zeros(3)
     nq = 0
     vol_hole = 0.0
@@ -670,19 +704,19 @@ def _boundary_links(mesh, comp, pos, tau, keys, pts, lv, fkey, fid, inside, link
         pt = pos[t]
         _put_tet(q, mesh, t)
         vol_hole += _volume(q)
-        for j in range(4):
+        for j in range(nv):
             o = nbr[t, j]
             if pos[o] >= 0:
                 continue
-            li = np.empty(3, dtype=np.int64)
-            for m in range(3):
-                s = (j + 1 + m) & 3
+            li = np.zeros(3, dtype=np.int64)
+            for m in range(nv - 1):
+                s = (j + 1 + m) % nv
                 kk = _pkey(vertex[t, s], offset[t, s, 0] + tau[pt, 0], offset[t, s, 1] + tau[pt, 1],
                            offset[t, s, 2] + tau[pt, 2])
                 li[m] = np.searchsorted(keys, kk)
                 if li[m] >= nl or keys[li[m]] != kk:
                     return nq, vol_hole, False
-            key = _triple(li[0], li[1], li[2], nl)
+            key = _triple(li[0], li[1], li[2], nl) if nv == 4 else _pair(li[0], li[1], nl)
             ko = _slot(nbr, o, t)
             _shift(mesh, t, j, o, dl)
             found = -1
@@ -691,7 +725,7 @@ def _boundary_links(mesh, comp, pos, tau, keys, pts, lv, fkey, fid, inside, link
                 if fkey[x] != key:
                     break
                 s, a = fid[x] // 4, fid[x] % 4
-                for r in range(4):
+                for r in range(nv):
                     _put(q, r, pts, zero, lv[s, r], 0, 0, 0)
                 _put(q, a, mesh.points, mesh.box, vertex[o, ko], offset[o, ko, 0] + dl[0] + tau[pt, 0],
                      offset[o, ko, 1] + dl[1] + tau[pt, 1], offset[o, ko, 2] + dl[2] + tau[pt, 2])
@@ -717,7 +751,7 @@ def _flood_fill(lv, ln, nl, link_t, inside, queue, nq):
     while h < nq:
         s = queue[h]
         h += 1
-        for a in range(4):
+        for a in range(lv.shape[1]):
             if link_t[s, a] >= 0:
                 continue
             o = ln[s, a]
@@ -733,11 +767,11 @@ def _flood_fill(lv, ln, nl, link_t, inside, queue, nq):
 @njit(cache=True)
 def _local_volume(pts, lv, tets):
     """Summed volume of the local tetrahedra tets."""
-    q = np.empty((5, 3))
+    q = np.empty((lv.shape[1] + 1, pts.shape[1]))
     zero = np.zeros(3)
     vol = 0.0
     for i in range(tets.shape[0]):
-        for r in range(4):
+        for r in range(lv.shape[1]):
             _put(q, r, pts, zero, lv[tets[i], r], 0, 0, 0)
         vol += _volume(q)
     return vol
@@ -760,7 +794,7 @@ def _commit(mesh, comp, fill, lid, loff, lv, ln, link_t, link_k, stack, nst):
         s = fill[i]
         g = gslot[s]
         _store(mesh, g, lid, loff, lv[s])
-        for a in range(4):
+        for a in range(lv.shape[1]):
             if link_t[s, a] >= 0:
                 nbr[g, a] = link_t[s, a]
                 nbr[link_t[s, a], link_k[s, a]] = g
@@ -771,6 +805,20 @@ def _commit(mesh, comp, fill, lid, loff, lv, ln, link_t, link_k, stack, nst):
             stack[nst] = 4 * g + a
             nst += 1
     return True, nst
+
+
+@njit(cache=True, inline="always")
+def _face_key(lv, s, a, n):
+    """Key of the face of local tetrahedron s opposite its slot a (vertices in [0, n))."""
+    if lv.shape[1] == 3:
+        return _pair(lv[s, (a + 1) % 3], lv[s, (a + 2) % 3], n)
+    return _triple(lv[s, (a + 1) & 3], lv[s, (a + 2) & 3], lv[s, (a + 3) & 3], n)
+
+
+@njit(cache=True, inline="always")
+def _pair(a, b, n):
+    """Key of the unordered pair {a, b} of integers in [0, n)."""
+    return min(a, b) * n + max(a, b)
 
 
 @njit(cache=True, inline="always")
@@ -787,6 +835,9 @@ def _triple(a, b, c, n):
 
 @njit(cache=True, inline="always")
 def _volume(q):
+    """Signed volume (area in 2D) of the simplex in rows 0-D of q."""
+    if q.shape[1] == 2:
+        return 0.5 * ((q[1, 0] - q[0, 0]) * (q[2, 1] - q[0, 1]) - (q[1, 1] - q[0, 1]) * (q[2, 0] - q[0, 0]))
     a0, a1, a2 = q[1, 0] - q[0, 0], q[1, 1] - q[0, 1], q[1, 2] - q[0, 2]
     b0, b1, b2 = q[2, 0] - q[0, 0], q[2, 1] - q[0, 1], q[2, 2] - q[0, 2]
     c0, c1, c2 = q[3, 0] - q[0, 0], q[3, 1] - q[0, 1], q[3, 2] - q[0, 2]
@@ -800,16 +851,17 @@ def _stars(mesh, ntet, hot, hint):
     """The tetrahedra with a particle marked in hot; hint[v] of each hot particle v becomes a particle
     next to it that is not hot, a place to start looking for v later."""
     vertex = mesh.vertex
+    nv = vertex.shape[1]
     hole = np.empty(ntet, dtype=np.int64)
     nh = 0
     for t in range(ntet):
         if not mesh.alive[t]:
             continue
         found = False
-        for a in range(4):
+        for a in range(nv):
             if hot[vertex[t, a]]:
                 found = True
-                for b in range(4):
+                for b in range(nv):
                     if not hot[vertex[t, b]]:
                         hint[vertex[t, a]] = vertex[t, b]
         if found:
@@ -822,12 +874,13 @@ def _stars(mesh, ntet, hot, hint):
 def _walk(mesh, t, e, q):
     """The tetrahedron holding the image of particle e nearest to it, by a visibility walk from t; -1 if
     the walk does not end."""
+    nv = mesh.vertex.shape[1]
     for step in range(100000):
         _put_tet(q, mesh, t)
         _near(q, mesh, e)
         moved = False
-        for j in range(4):  # e beyond the face opposite slot j?
-            if orient(q, 4 if j == 0 else 0, 4 if j == 1 else 1, 4 if j == 2 else 2, 4 if j == 3 else 3) < 0:
+        for j in range(nv):  # e (row nv) beyond the face opposite slot j?
+            if orient(q, nv if j == 0 else 0, nv if j == 1 else 1, nv if j == 2 else 2, nv if j == 3 else 3) < 0:
                 t = mesh.neighbour[t, j]
                 moved = True
                 break
@@ -840,6 +893,7 @@ def _walk(mesh, t, e, q):
 def _grow_zone(mesh, t, e, tag, q, visit, inzone, zone, nz, frontier):
     """Add to the zone the tetrahedra in conflict with particle e (circumsphere holding it), by a
     breadth-first search from t, which contains it. Returns (zone, its size, frontier scratch)."""
+    nv = mesh.vertex.shape[1]
     visit[t] = tag
     if not inzone[t]:
         inzone[t] = True
@@ -849,14 +903,14 @@ def _grow_zone(mesh, t, e, tag, q, visit, inzone, zone, nz, frontier):
     while h < nf:
         c = frontier[h]
         h += 1
-        for j in range(4):
+        for j in range(nv):
             o = mesh.neighbour[c, j]
             if visit[o] == tag:
                 continue
             visit[o] = tag
             _put_tet(q, mesh, o)
             _near(q, mesh, e)
-            if in_sphere(q, 4, 0, 1, 2, 3):
+            if in_sphere(q, nv, 0, 1, 2, 3):
                 if not inzone[o]:
                     inzone[o] = True
                     zone, nz = _append(zone, nz, o)
@@ -871,12 +925,12 @@ def _conflict_zone(mesh, ntet, ids, hint, removed):
     vtet = np.full(mesh.points.shape[0], -1, dtype=np.int64)
     for t in range(ntet):
         if mesh.alive[t]:
-            for a in range(4):
+            for a in range(mesh.vertex.shape[1]):
                 vtet[mesh.vertex[t, a]] = t
     visit = np.zeros(ntet, dtype=np.int64)
     inzone = np.zeros(ntet, dtype=np.bool_)
     ref = np.full(ids.shape[0], -1, dtype=np.int64)
-    q = np.empty((5, 3))
+    q = _scratch(mesh)
     zone = np.empty(64, dtype=np.int64)
     frontier = np.empty(64, dtype=np.int64)
     nz = 0
@@ -905,16 +959,17 @@ def _append(arr, n, x):
 
 @njit(cache=True, inline="always")
 def _near(q, mesh, e):
-    """Row 4 of q: the image of particle e nearest to row 0."""
+    """Row D+1 of q: the image of particle e nearest to row 0."""
     points, box = mesh.points, mesh.box
-    for c in range(3):
-        q[4, c] = points[e, c] + np.round((q[0, c] - points[e, c]) / box[c]) * box[c]
+    r = points.shape[1] + 1
+    for c in range(points.shape[1]):
+        q[r, c] = points[e, c] + np.round((q[0, c] - points[e, c]) / box[c]) * box[c]
 
 
 @njit(cache=True)
 def _inverted(mesh, tets):
     """Which of the given tetrahedra are not positively oriented at the mesh's points."""
-    q = np.empty((5, 3))
+    q = _scratch(mesh)
     out = np.zeros(tets.shape[0], dtype=np.bool_)
     for i in range(tets.shape[0]):
         _put_tet(q, mesh, tets[i])
@@ -929,15 +984,15 @@ def _certify(mesh, tets):
     nbr, alive = mesh.neighbour, mesh.alive
     nbad = 0
     for c in prange((tets.shape[0] + _CHUNK - 1) // _CHUNK):
-        q = np.empty((5, 3))
-        dl = np.empty(3, dtype=np.int64)
+        q = _scratch(mesh)
+        dl = np.zeros(3, dtype=np.int64)
         for i in range(c * _CHUNK, min(tets.shape[0], (c + 1) * _CHUNK)):
             t = tets[i]
             if not alive[t]:
                 continue
             _put_tet(q, mesh, t)
             ok = orient(q, 0, 1, 2, 3) > 0
-            for j in range(4):
+            for j in range(mesh.vertex.shape[1]):
                 u = nbr[t, j]
                 ok = ok and u >= 0 and alive[u] and _slot(nbr, u, t) >= 0 and not _face_bad(mesh, t, j, q, dl)
             if not ok:
@@ -947,12 +1002,34 @@ def _certify(mesh, tets):
 
 # -------------------------------------------------------------------------------- canonical output
 
+@njit(cache=True, inline="always")
+def _circumcentre(q):
+    """(circumcentre relative to row 0 (third component 0 in 2D), signed volume) of the simplex in q."""
+    if q.shape[1] == 2:
+        a0, a1 = q[1, 0] - q[0, 0], q[1, 1] - q[0, 1]
+        b0, b1 = q[2, 0] - q[0, 0], q[2, 1] - q[0, 1]
+        aa, bb = a0 * a0 + a1 * a1, b0 * b0 + b1 * b1
+        det = a0 * b1 - a1 * b0
+        return (b1 * aa - a1 * bb) / (2.0 * det), (a0 * bb - b0 * aa) / (2.0 * det), 0.0, det / 2.0
+    a0, a1, a2 = q[1, 0] - q[0, 0], q[1, 1] - q[0, 1], q[1, 2] - q[0, 2]
+    b0, b1, b2 = q[2, 0] - q[0, 0], q[2, 1] - q[0, 1], q[2, 2] - q[0, 2]
+    d0, d1, d2 = q[3, 0] - q[0, 0], q[3, 1] - q[0, 1], q[3, 2] - q[0, 2]
+    aa, bb, dd = a0 * a0 + a1 * a1 + a2 * a2, b0 * b0 + b1 * b1 + b2 * b2, d0 * d0 + d1 * d1 + d2 * d2
+    e0, e1, e2 = b1 * d2 - b2 * d1, b2 * d0 - b0 * d2, b0 * d1 - b1 * d0  # b x d
+    f0, f1, f2 = d1 * a2 - d2 * a1, d2 * a0 - d0 * a2, d0 * a1 - d1 * a0  # d x a
+    g0, g1, g2 = a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0  # a x b
+    det = a0 * e0 + a1 * e1 + a2 * e2
+    return ((aa * e0 + bb * f0 + dd * g0) / (2.0 * det), (aa * e1 + bb * f1 + dd * g1) / (2.0 * det),
+            (aa * e2 + bb * f2 + dd * g2) / (2.0 * det), det / 6.0)
+
+
 @njit(cache=True, parallel=True)
 def _canonical(mesh, ntet):
     """For every tetrahedron: the translate with its circumcentre in the box (offsets rewritten to it),
     its vertices sorted by (particle, image) key and the packed sort keys (hi, lo); the summed volume,
     the largest circumradius and whether every image is within one box."""
     vertex, offset, box, alive = mesh.vertex, mesh.offset, mesh.box, mesh.alive
+    nv, d = vertex.shape[1], mesh.points.shape[1]
     hi = np.zeros(ntet, dtype=np.int64)
     lo = np.zeros(ntet, dtype=np.int64)
     within = np.zeros((ntet, 4), dtype=np.int8)
@@ -961,37 +1038,27 @@ def _canonical(mesh, ntet):
     rmax = np.zeros(nch)
     okc = np.ones(nch, dtype=np.bool_)
     for c in prange(nch):
-        q = np.empty((5, 3))
+        q = _scratch(mesh)
         key = np.empty(4, dtype=np.int64)
         for t in range(c * _CHUNK, min(ntet, (c + 1) * _CHUNK)):
             if not alive[t]:
                 continue
             _put_tet(q, mesh, t)
-            a0, a1, a2 = q[1, 0] - q[0, 0], q[1, 1] - q[0, 1], q[1, 2] - q[0, 2]
-            b0, b1, b2 = q[2, 0] - q[0, 0], q[2, 1] - q[0, 1], q[2, 2] - q[0, 2]
-            d0, d1, d2 = q[3, 0] - q[0, 0], q[3, 1] - q[0, 1], q[3, 2] - q[0, 2]
-            aa, bb, dd = a0 * a0 + a1 * a1 + a2 * a2, b0 * b0 + b1 * b1 + b2 * b2, d0 * d0 + d1 * d1 + d2 * d2
-            e0, e1, e2 = b1 * d2 - b2 * d1, b2 * d0 - b0 * d2, b0 * d1 - b1 * d0  # b x d
-            f0, f1, f2 = d1 * a2 - d2 * a1, d2 * a0 - d0 * a2, d0 * a1 - d1 * a0  # d x a
-            g0, g1, g2 = a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0  # a x b
-            det = a0 * e0 + a1 * e1 + a2 * e2
-            r0 = (aa * e0 + bb * f0 + dd * g0) / (2.0 * det)
-            r1 = (aa * e1 + bb * f1 + dd * g1) / (2.0 * det)
-            r2 = (aa * e2 + bb * f2 + dd * g2) / (2.0 * det)
-            vol[c] += det / 6.0
+            r0, r1, r2, v = _circumcentre(q)
+            vol[c] += v
             rmax[c] = max(rmax[c], np.sqrt(r0 * r0 + r1 * r1 + r2 * r2))
-            for k in range(3):
+            for k in range(d):
                 sh = np.int64(np.floor((q[0, k] + (r0 if k == 0 else r1 if k == 1 else r2)) / box[k]))
-                for m in range(4):
+                for m in range(nv):
                     offset[t, m, k] -= sh
-            for m in range(4):
+            for m in range(nv):
                 code = 0
-                for k in range(3):
+                for k in range(3):  # (in 2D the third digit is that of offset 0, which keeps the order)
                     okc[c] = okc[c] and -1 <= offset[t, m, k] <= 1
                     code = code * 3 + offset[t, m, k] + 1
                 key[m] = np.int64(vertex[t, m]) * 27 + code
                 within[t, m] = m
-            for m in range(1, 4):  # insertion sort of the four keys
+            for m in range(1, nv):  # insertion sort of the D+1 keys
                 kv, wv = key[m], within[t, m]
                 b = m - 1
                 while b >= 0 and key[b] > kv:
@@ -1001,7 +1068,7 @@ def _canonical(mesh, ntet):
                 key[b + 1] = kv
                 within[t, b + 1] = wv
             hi[t] = (key[0] << 32) | key[1]
-            lo[t] = (key[2] << 32) | key[3]
+            lo[t] = (key[2] << 32) | (key[3] if nv == 4 else 0)
     return hi, lo, within, vol.sum(), rmax.max(), okc.all()
 
 
@@ -1024,15 +1091,15 @@ def _merge(a, b, hi, lo):
 def _emit(mesh, within, order):
     """Simplices and images of the tetrahedra in ``order``, vertices in their sorted order ``within``."""
     vertex, offset = mesh.vertex, mesh.offset
-    m = order.shape[0]
-    simp = np.empty((m, 4), dtype=np.int64)
-    images = np.empty((m, 4, 3), dtype=np.int8)
+    m, nv, d = order.shape[0], vertex.shape[1], mesh.points.shape[1]
+    simp = np.empty((m, nv), dtype=np.int64)
+    images = np.empty((m, nv, d), dtype=np.int8)
     for i in prange(m):
         t = order[i]
-        for a in range(4):
+        for a in range(nv):
             w = within[t, a]
             simp[i, a] = vertex[t, w]
-            for k in range(3):
+            for k in range(d):
                 images[i, a, k] = offset[t, w, k]
     return simp, images
 
@@ -1050,7 +1117,7 @@ def _survivors(order, alive, created, hi, lo, old_hi, old_lo):
 # -------------------------------------------------------------------------------------- the class
 
 class KineticMesh:
-    """The periodic 3D Delaunay tessellation of the last positions, kept up to date by :meth:`update`.
+    """The periodic 2D or 3D Delaunay tessellation of the last positions, kept up to date by :meth:`update`.
 
     Build it with :meth:`from_tessellation` from a tessellation of
     :func:`dtfehydro.mesh.tessellation.delaunay` (None if the box is too small for it: a tetrahedron
@@ -1059,13 +1126,13 @@ class KineticMesh:
     """
 
     def __init__(self, x, box, perturbed, vertex, offset, neighbour, order, slack=1.3):
-        m = len(vertex)
+        m, nv = vertex.shape
         cap = int(slack * m) + 1024
         self.box = box
         self.n = len(x)
         self.x = x.copy()
-        self.mesh = TetMesh(perturbed, box, np.full((cap, 4), -1, dtype=np.int32), np.zeros((cap, 4, 3), dtype=np.int8),
-                            np.full((cap, 4), -1, dtype=np.int32), np.zeros(cap, dtype=np.bool_),
+        self.mesh = TetMesh(perturbed, box, np.full((cap, nv), -1, dtype=np.int32), np.zeros((cap, nv, 3), dtype=np.int8),
+                            np.full((cap, nv), -1, dtype=np.int32), np.zeros(cap, dtype=np.bool_),
                             np.zeros(cap, dtype=np.bool_), np.empty(cap, dtype=np.int64),
                             np.array([m, 0], dtype=np.int64))
         self.mesh.vertex[:m], self.mesh.offset[:m], self.mesh.neighbour[:m] = vertex, offset, neighbour
@@ -1079,14 +1146,15 @@ class KineticMesh:
 
     @classmethod
     def from_tessellation(cls, tess, x, perturbed):
-        """The kinetic mesh of a periodic 3D tessellation of particles x (connectivity coordinates
-        `perturbed`), or None when the tessellation cannot be tracked (D != 3, open set, tiny box)."""
-        if tess.dim != 3 or tess.box is None or tess.margin_needed >= 0.25 * tess.box.min():
+        """The kinetic mesh of a periodic 2D or 3D tessellation of particles x (connectivity coordinates
+        `perturbed`), or None when the tessellation cannot be tracked (D = 1, open set, tiny box)."""
+        if tess.dim not in (2, 3) or tess.box is None or tess.margin_needed >= 0.25 * tess.box.min():
             return None
         # slots in Morton order of the tetrahedra, so that neighbours are close in memory
         slot_of = morton_order(simplex_points(perturbed, tess.simplices, tess.images, tess.box).mean(axis=1))
         vertex = tess.simplices[slot_of].astype(np.int32)
-        offset = tess.images[slot_of]
+        offset = np.zeros((len(vertex), tess.dim + 1, 3), dtype=np.int8)  # third component 0 in 2D
+        offset[:, :, :tess.dim] = tess.images[slot_of]
         _orient_all(perturbed, tess.box, vertex, offset)
         neighbour, ok = _link(vertex, offset, tess.n)
         return cls(x, tess.box, perturbed, vertex, offset, neighbour, np.argsort(slot_of)) if ok else None

@@ -9,9 +9,9 @@ from .tessellation import Tessellation, check_backend, delaunay
 class Tessellator:
     """Tessellations of the successive positions of one particle set, one per time step.
 
-    With ``kinetic=True`` a periodic 3D tessellation is updated from the previous one
+    With ``kinetic=True`` a periodic 2D or 3D tessellation is updated from the previous one
     (:class:`~dtfehydro.mesh.kinetic.KineticMesh`: flips and local re-insertion, certified Delaunay) and rebuilt
-    with :func:`delaunay` only when that fails or nothing can be tracked (open sets, D < 3, the first
+    with :func:`delaunay` only when that fails or nothing can be tracked (open sets, D = 1, the first
     step). Rebuilds start from the ghost margin the previous step needed. Either way the result is the
     tessellation ``delaunay(x, box)`` gives, in the same canonical order. ``counts`` tallies kinetic
     updates and rebuilds; ``last`` describes the last step.
@@ -57,7 +57,7 @@ class Tessellator:
         tess = delaunay(x, box, check=False, margin=guess, backend=self.backend, noise=self._noise)
         self.counts["rebuilt"] += 1
         self._mesh = None
-        if self.kinetic and box is not None and d == 3:
+        if self.kinetic and box is not None and d > 1:
             self._mesh = KineticMesh.from_tessellation(tess, x, x + self._noise)
         if box is not None:  # next rebuild's first guess: 15% above what this one needed
             self._margin_spacings = 1.15 * tess.margin_needed / spacing

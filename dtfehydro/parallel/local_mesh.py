@@ -5,7 +5,7 @@ The held points are the particles of the held cells with the periodic image of t
 the bounding box of the held cells, with one fixed dummy point in every cell of it that is not held, so
 that no simplex spans an empty stretch. The serial machinery then builds the tessellation
 (:func:`~dtfehydro.mesh.tessellation.delaunay`) and, while the held set stays the same, updates it from step
-to step (:class:`~dtfehydro.mesh.tessellator.Tessellator`: kinetic flips in 3D, a rebuild otherwise), on
+to step (:class:`~dtfehydro.mesh.tessellator.Tessellator`: kinetic flips, a rebuild where they fail), on
 the connectivity coordinates of the serial code.
 
 The local box's periodicity and the dummies are not the real box's: a simplex with a dummy vertex or one

@@ -108,7 +108,7 @@ class DTFEScheme(HydroScheme):
     tessellation : str
         Triangulation backend, one of :data:`dtfehydro.mesh.tessellation.BACKENDS`.
     retriangulation : str
-        ``"kinetic"``: update the previous step's tessellation (periodic 3D boxes, same result);
+        ``"kinetic"``: update the previous step's tessellation (periodic 2D and 3D boxes, same result);
         ``"rebuild"``: build a new one every step.
     viscosity_switch, viscosity_switch_min, viscosity_switch_decay, conduction, conduction_switch, regularisation
         The noise control of :class:`~dtfehydro.schemes.noise.NoiseControl`.

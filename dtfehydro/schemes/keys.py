@@ -14,7 +14,7 @@ TESSELLATION_KEYS = {
                         doc="DTFE, VPH: Delaunay backend (auto: bowyer-watson for periodic boxes, qhull for open)"),
     "retriangulation": Key(str, "kinetic", choices=("kinetic", "rebuild"),
                            doc="DTFE, VPH: update the previous step's tessellation by flips (kinetic; periodic "
-                               "3D boxes, same result) or build a new one every step (rebuild)"),
+                               "2D and 3D boxes, same result) or build a new one every step (rebuild)"),
 }
 
 #: The Monaghan (1992) pair viscosity (SPH pairs, VPH faces).

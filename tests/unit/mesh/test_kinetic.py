@@ -15,8 +15,9 @@ BOX = np.array([1.0, 0.8, 1.2])
 
 def _smooth_velocity(x, rng, modes=24, kmax=4):
     """A smooth random periodic velocity field: a few Fourier modes of the box."""
-    k = rng.integers(-kmax, kmax + 1, size=(modes, 3)) * (2 * np.pi / BOX)
-    amp = rng.standard_normal((modes, 3)) / modes**0.5
+    d = x.shape[1]
+    k = rng.integers(-kmax, kmax + 1, size=(modes, d)) * (2 * np.pi / BOX[:d])
+    amp = rng.standard_normal((modes, d)) / modes**0.5
     phase = rng.uniform(0, 2 * np.pi, modes)
     return np.cos(x @ k.T + phase) @ amp
 
@@ -26,26 +27,28 @@ def _assert_same(tess, ref):
     assert np.array_equal(tess.images, ref.images)
 
 
-@pytest.mark.parametrize("relative", [0.0, 0.03])
-def test_updates_equal_fresh_tessellations(relative):
-    """Smooth flow (sub-spacing moves, particles wrapping across the box) plus, in the second case,
-    uncorrelated moves of 3% of the spacing that invert tetrahedra: every update equals delaunay()."""
+@pytest.mark.parametrize("dim, relative", [(3, 0.0), (3, 0.03), (2, 0.0), (2, 0.1)])
+def test_updates_equal_fresh_tessellations(dim, relative):
+    """Smooth flow (sub-spacing moves, particles wrapping across the box) plus, in the second case of each
+    dimension, uncorrelated moves of 3% (3D) or 10% (2D) of the spacing that invert simplices: every update
+    equals delaunay()."""
     rng = np.random.default_rng(3)
     n = 3000
-    x = rng.random((n, 3)) * BOX
-    spacing = (np.prod(BOX) / n) ** (1 / 3)
+    box = BOX[:dim]
+    x = rng.random((n, dim)) * box
+    spacing = (np.prod(box) / n) ** (1 / dim)
     v = _smooth_velocity(x, rng)
     v *= 0.15 * spacing / np.abs(v).max()
     tessellate = Tessellator()
-    tessellate(x, BOX)
+    tessellate(x, box)
     work = {"flips": 0, "inverted": 0, "removed": 0}
     for _ in range(6):
-        x = np.mod(x + v + relative * spacing * rng.standard_normal((n, 3)), BOX)
-        tess = tessellate(x, BOX)
+        x = np.mod(x + v + relative * spacing * rng.standard_normal((n, dim)), box)
+        tess = tessellate(x, box)
         assert tessellate.last["method"] == "kinetic", tessellate.last
         for key in work:
             work[key] += tessellate.last[key]
-        _assert_same(tess, delaunay(x, BOX))
+        _assert_same(tess, delaunay(x, box))
     assert tessellate.counts == {"kinetic": 6, "rebuilt": 1}
     assert work["flips"] > 100
     if relative:  # the removal / re-insertion path was exercised
@@ -82,25 +85,27 @@ def test_large_moves_fall_back_to_a_rebuild():
     assert tessellate.last["method"] == "rebuilt" and tessellate.counts["rebuilt"] == 2
 
 
-def test_only_periodic_3d_is_tracked():
+def test_only_periodic_2d_and_3d_are_tracked():
     rng = np.random.default_rng(6)
-    for x, box in ((rng.random((500, 2)), np.ones(2)), (rng.random((500, 3)), None)):
+    for x, box in ((rng.random((500, 1)), np.ones(1)), (rng.random((500, 3)), None), (rng.random((500, 2)), None)):
         tessellate = Tessellator()
         tessellate(x, box)
         tessellate(x * 0.999, box)
         assert tessellate.counts == {"kinetic": 0, "rebuilt": 2}
 
 
-def test_kinetic_and_rebuild_runs_are_bitwise_identical():
+@pytest.mark.parametrize("dim", [2, 3])
+def test_kinetic_and_rebuild_runs_are_bitwise_identical(dim):
     """Hydro steps with kinetic updates give bitwise the state of steps that rebuild every time."""
     rng = np.random.default_rng(7)
     n = 1500
-    x0 = rng.random((n, 3)) * BOX
+    box = BOX[:dim]
+    x0 = rng.random((n, dim)) * box
     v0 = _smooth_velocity(x0, rng)
     states = []
     for mode in ("kinetic", "rebuild"):
         scheme = DTFEScheme(5.0 / 3.0, retriangulation=mode)
-        state = State(x0.copy(), v0.copy(), np.full(n, 1.0 / n), np.ones(n), np.arange(n, dtype=np.uint64), BOX)
+        state = State(x0.copy(), v0.copy(), np.full(n, 1.0 / n), np.ones(n), np.arange(n, dtype=np.uint64), box)
         integ = Integrator(scheme, cfl=0.3)
         for _ in range(8):
             integ.step(state, integ.timestep(state))
