@@ -114,3 +114,24 @@ def test_kinetic_and_rebuild_runs_are_bitwise_identical(dim):
         assert counts == ({"kinetic": 8, "rebuilt": 1} if mode == "kinetic" else {"kinetic": 0, "rebuilt": 9})
     for field in ("x", "v", "u"):
         assert np.array_equal(getattr(states[0], field), getattr(states[1], field)), field
+
+
+@pytest.mark.parametrize("dim, side", [(2, 32), (3, 12)])
+def test_lattice_updates_equal_fresh_tessellations(dim, side):
+    """Co-circular (2D) and co-spherical (3D) starts: a square or cubic lattice set moving in a smooth flow of
+    a tenth to a third of the spacing per step. The first update repairs every degenerate cell by flips (the
+    connectivity perturbation decides each split) and gives the split of a rebuild."""
+    g = (np.arange(side) + 0.5) / side
+    x = np.stack(np.meshgrid(*([g] * dim), indexing="ij"), -1).reshape(-1, dim)
+    box = np.ones(dim)
+    v = (0.3 if dim == 2 else 0.1) / side * np.sin(2 * np.pi * np.roll(x, 1, axis=1) + 0.3 * np.arange(dim))
+    tessellate = Tessellator()
+    tessellate(x, box)
+    flips = []
+    for _ in range(4):
+        x = np.mod(x + v, box)
+        tess = tessellate(x, box)
+        assert tessellate.last["method"] == "kinetic", tessellate.last
+        flips.append(tessellate.last["flips"])
+        _assert_same(tess, delaunay(x, box))
+    assert flips[0] > len(x) / 3
