@@ -35,7 +35,7 @@ import numpy as np
 from numba import njit, prange
 
 from .bowyer_watson import in_sphere, insert_points, morton_order, orient, with_initial_simplex
-from .simplices import simplex_points
+from .simplices import simplex_points, translate_sphere
 
 _CHUNK = 4096     # tetrahedra per parallel work item
 _NONE = np.empty(0, dtype=np.int64)
@@ -1002,32 +1002,13 @@ def _certify(mesh, tets):
 
 # -------------------------------------------------------------------------------- canonical output
 
-@njit(cache=True, inline="always")
-def _circumcentre(q):
-    """(circumcentre relative to row 0 (third component 0 in 2D), signed volume) of the simplex in q."""
-    if q.shape[1] == 2:
-        a0, a1 = q[1, 0] - q[0, 0], q[1, 1] - q[0, 1]
-        b0, b1 = q[2, 0] - q[0, 0], q[2, 1] - q[0, 1]
-        aa, bb = a0 * a0 + a1 * a1, b0 * b0 + b1 * b1
-        det = a0 * b1 - a1 * b0
-        return (b1 * aa - a1 * bb) / (2.0 * det), (a0 * bb - b0 * aa) / (2.0 * det), 0.0, det / 2.0
-    a0, a1, a2 = q[1, 0] - q[0, 0], q[1, 1] - q[0, 1], q[1, 2] - q[0, 2]
-    b0, b1, b2 = q[2, 0] - q[0, 0], q[2, 1] - q[0, 1], q[2, 2] - q[0, 2]
-    d0, d1, d2 = q[3, 0] - q[0, 0], q[3, 1] - q[0, 1], q[3, 2] - q[0, 2]
-    aa, bb, dd = a0 * a0 + a1 * a1 + a2 * a2, b0 * b0 + b1 * b1 + b2 * b2, d0 * d0 + d1 * d1 + d2 * d2
-    e0, e1, e2 = b1 * d2 - b2 * d1, b2 * d0 - b0 * d2, b0 * d1 - b1 * d0  # b x d
-    f0, f1, f2 = d1 * a2 - d2 * a1, d2 * a0 - d0 * a2, d0 * a1 - d1 * a0  # d x a
-    g0, g1, g2 = a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0  # a x b
-    det = a0 * e0 + a1 * e1 + a2 * e2
-    return ((aa * e0 + bb * f0 + dd * g0) / (2.0 * det), (aa * e1 + bb * f1 + dd * g1) / (2.0 * det),
-            (aa * e2 + bb * f2 + dd * g2) / (2.0 * det), det / 6.0)
-
-
 @njit(cache=True, parallel=True)
-def _canonical(mesh, ntet):
-    """For every tetrahedron: the translate with its circumcentre in the box (offsets rewritten to it),
-    its vertices sorted by (particle, image) key and the packed sort keys (hi, lo); the summed volume,
-    the largest circumradius and whether every image is within one box."""
+def _canonical(mesh, ntet, x, noise):
+    """For every tetrahedron: the translate with its circumcentre in the box (offsets rewritten to it), the
+    circumcentre that of its representative from the positions x and the connectivity perturbation noise
+    (:func:`~dtfehydro.mesh.simplices.translate_sphere`, as a rebuild chooses); its vertices sorted by
+    (particle, image) key and the packed sort keys (hi, lo); the summed volume, the largest circumradius and
+    whether every image is within one box."""
     vertex, offset, box, alive = mesh.vertex, mesh.offset, mesh.box, mesh.alive
     nv, d = vertex.shape[1], mesh.points.shape[1]
     hi = np.zeros(ntet, dtype=np.int64)
@@ -1040,15 +1021,27 @@ def _canonical(mesh, ntet):
     for c in prange(nch):
         q = _scratch(mesh)
         key = np.empty(4, dtype=np.int64)
+        xs, cof, cen = np.empty((nv, d)), np.zeros((nv, d)), np.empty(d)
+        ids, rel, order = np.empty(nv, dtype=np.int64), np.empty((nv, d), dtype=np.int64), np.empty(nv, dtype=np.int64)
         for t in range(c * _CHUNK, min(ntet, (c + 1) * _CHUNK)):
             if not alive[t]:
                 continue
             _put_tet(q, mesh, t)
-            r0, r1, r2, v = _circumcentre(q)
-            vol[c] += v
-            rmax[c] = max(rmax[c], np.sqrt(r0 * r0 + r1 * r1 + r2 * r2))
+            vol[c] += _volume(q)
+            for m in range(nv):  # the representative: vertices by particle (all distinct), the first at image 0
+                b = m - 1
+                while b >= 0 and vertex[t, order[b]] > vertex[t, m]:
+                    order[b + 1] = order[b]
+                    b -= 1
+                order[b + 1] = m
+            low = order[0]
+            for m in range(nv):
+                ids[m] = vertex[t, order[m]]
+                for k in range(d):
+                    rel[m, k] = offset[t, order[m], k] - offset[t, low, k]
+            rmax[c] = max(rmax[c], translate_sphere(x, noise, box, ids, rel, xs, cof, cen))
             for k in range(d):
-                sh = np.int64(np.floor((q[0, k] + (r0 if k == 0 else r1 if k == 1 else r2)) / box[k]))
+                sh = np.int64(np.floor(cen[k] / box[k])) + offset[t, low, k]
                 for m in range(nv):
                     offset[t, m, k] -= sh
             for m in range(nv):
@@ -1122,16 +1115,18 @@ class KineticMesh:
     Build it with :meth:`from_tessellation` from a tessellation of
     :func:`dtfehydro.mesh.tessellation.delaunay` (None if the box is too small for it: a tetrahedron
     reaching its own periodic image). ``mesh`` is the :data:`TetMesh` at the last connectivity
-    coordinates; ``stats`` counts the work of the last update.
+    coordinates x + noise (``noise``: the connectivity perturbation, the same at every step); ``stats``
+    counts the work of the last update.
     """
 
-    def __init__(self, x, box, perturbed, vertex, offset, neighbour, order, slack=1.3):
+    def __init__(self, x, box, noise, vertex, offset, neighbour, order, slack=1.3):
         m, nv = vertex.shape
         cap = int(slack * m) + 1024
         self.box = box
         self.n = len(x)
         self.x = x.copy()
-        self.mesh = TetMesh(perturbed, box, np.full((cap, nv), -1, dtype=np.int32), np.zeros((cap, nv, 3), dtype=np.int8),
+        self.noise = noise
+        self.mesh = TetMesh(x + noise, box, np.full((cap, nv), -1, dtype=np.int32), np.zeros((cap, nv, 3), dtype=np.int8),
                             np.full((cap, nv), -1, dtype=np.int32), np.zeros(cap, dtype=np.bool_),
                             np.zeros(cap, dtype=np.bool_), np.empty(cap, dtype=np.int64),
                             np.array([m, 0], dtype=np.int64))
@@ -1139,17 +1134,18 @@ class KineticMesh:
         self.mesh.alive[:m] = True
         self.pos = np.full(cap, -1, dtype=np.int64)  # scratch of _refill
         self.order = order  # the slots in canonical order
-        self.hi, self.lo, *_ = _canonical(self.mesh, m)
+        self.hi, self.lo, *_ = _canonical(self.mesh, m, self.x, noise)
         self.hi = np.concatenate([self.hi, np.zeros(cap - m, dtype=np.int64)])
         self.lo = np.concatenate([self.lo, np.zeros(cap - m, dtype=np.int64)])
         self.stats = {}
 
     @classmethod
-    def from_tessellation(cls, tess, x, perturbed):
-        """The kinetic mesh of a periodic 2D or 3D tessellation of particles x (connectivity coordinates
-        `perturbed`), or None when the tessellation cannot be tracked (D = 1, open set, tiny box)."""
+    def from_tessellation(cls, tess, x, noise):
+        """The kinetic mesh of a periodic 2D or 3D tessellation of particles x (connectivity perturbation
+        `noise`), or None when the tessellation cannot be tracked (D = 1, open set, tiny box)."""
         if tess.dim not in (2, 3) or tess.box is None or tess.margin_needed >= 0.25 * tess.box.min():
             return None
+        perturbed = x + noise
         # slots in Morton order of the tetrahedra, so that neighbours are close in memory
         slot_of = morton_order(simplex_points(perturbed, tess.simplices, tess.images, tess.box).mean(axis=1))
         vertex = tess.simplices[slot_of].astype(np.int32)
@@ -1157,10 +1153,10 @@ class KineticMesh:
         offset[:, :, :tess.dim] = tess.images[slot_of]
         _orient_all(perturbed, tess.box, vertex, offset)
         neighbour, ok = _link(vertex, offset, tess.n)
-        return cls(x, tess.box, perturbed, vertex, offset, neighbour, np.argsort(slot_of)) if ok else None
+        return cls(x, tess.box, noise, vertex, offset, neighbour, np.argsort(slot_of)) if ok else None
 
-    def update(self, x, perturbed):
-        """Move the particles to x (connectivity coordinates `perturbed`) and repair the tessellation.
+    def update(self, x):
+        """Move the particles to x (connectivity coordinates x + noise) and repair the tessellation.
 
         Returns (simplices, images, largest circumradius) in canonical order, or None if the result could
         not be certified (the mesh is then unusable and the caller rebuilds)."""
@@ -1170,7 +1166,7 @@ class KineticMesh:
         _move(self.mesh, ntet, s)
         self.mesh.created[:] = False
         previous = self.mesh.points
-        self.mesh = self.mesh._replace(points=perturbed)
+        self.mesh = self.mesh._replace(points=x + self.noise)
         inverted = np.empty(ntet, dtype=np.bool_)
         bad = np.empty((ntet, 4), dtype=np.bool_)
         _scan(self.mesh, ntet, inverted, bad)
@@ -1239,7 +1235,7 @@ class KineticMesh:
         mesh = self.mesh
         ntet = int(mesh.meta[0])
         alive, created = mesh.alive[:ntet], mesh.created[:ntet]
-        hi, lo, within, vol, rmax, ok = _canonical(mesh, ntet)
+        hi, lo, within, vol, rmax, ok = _canonical(mesh, ntet, self.x, self.noise)
         if not ok or abs(vol - float(np.prod(L))) > 1e-9 * float(np.prod(L)) or rmax >= 0.25 * L.min():
             return None
         keep = _survivors(self.order, alive, created, hi, lo, self.hi, self.lo)

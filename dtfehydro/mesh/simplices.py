@@ -152,6 +152,22 @@ def circumsphere(x, cof, cen):
     return np.sqrt(r2)
 
 
+@njit(cache=True, inline="always")
+def translate_sphere(positions, noise, box, ids, rel, xs, cof, cen):
+    """Circumsphere (centre into cen (D,), radius returned) of the periodic simplex of particles ids (D+1,),
+    sorted by id, at images rel (D+1, D) relative to the first, from the connectivity coordinates
+    positions + rel box + noise of this translation-invariant representative (xs, cof: (D+1, D) workspace).
+
+    Every translate of a simplex, in any frame (ghost images, a kinetic mesh, a rank's held points), gives the
+    same bits, so the translate chosen from it, the one whose circumcentre is in the box, is chosen alike
+    everywhere, even for a sliver whose circumcentre is ill-conditioned (docs/tessellation.md §1)."""
+    k, d = xs.shape
+    for a in range(k):
+        for q in range(d):
+            xs[a, q] = positions[ids[a], q] + rel[a, q] * box[q] + noise[ids[a], q]
+    return circumsphere(xs, cof, cen)
+
+
 @njit(cache=True, parallel=True)
 def circumspheres(vx):
     """Circumcentres (M, D) and circumradii (M,) of simplices vx (M, D+1, D) (:func:`circumsphere`)."""

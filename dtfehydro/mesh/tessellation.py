@@ -37,7 +37,7 @@ from scipy.spatial import Delaunay, QhullError
 from ..validation import check_duplicates, check_positions
 from .bowyer_watson import triangulate
 from .ghosts import ghost_points, perturbation, perturbation_at_spacing
-from .simplices import bucket_order, circumsphere, circumspheres, signed_volumes_at, simplex_points, simplex_volumes, star_sum, star_sum_vectors, vertex_stars
+from .simplices import bucket_order, circumspheres, signed_volumes_at, simplex_points, simplex_volumes, star_sum, star_sum_vectors, translate_sphere, vertex_stars
 
 # initial ghost margin in mean spacings: just above the largest Delaunay circumradius of Poisson sets
 # of ~1e5 points (1.6 in 3D, 2.2 in 2D); clustered sets grow it to the measured need.
@@ -156,7 +156,7 @@ def _line(x, box):
                         _location=(ext_pts, ext_orig.astype(np.int64), ext_simp, nb))
 
 
-def _slabs(moved, box, backend, margin):
+def _slabs(moved, box, backend, margin, ghosts):
     """Triangulations of the ghost-extended point set and the simplices each one keeps: the one translate of
     each periodic simplex whose circumcentre lies in the box and in the slab's range [lo, hi) along x.
     Returns [(simplices, neighbours, kept simplices, largest kept circumradius)].
@@ -165,7 +165,7 @@ def _slabs(moved, box, backend, margin):
     each holding the points within the margin of its range, triangulated and filtered on parallel threads
     (nothing of it holds the GIL). A simplex kept by a slab (circumcentre in its range, radius <= margin) has
     its circumsphere inside the slab's points, so it is the same Delaunay simplex as in one global
-    triangulation.
+    triangulation. ``ghosts``: see :func:`_kept`.
     """
     width = box[0]
     k = min(get_num_threads(), len(moved) // _SLAB_MIN_POINTS, int(width // (2.0 * margin)))
@@ -174,44 +174,63 @@ def _slabs(moved, box, backend, margin):
            for j in range(k)] if backend == "bowyer-watson" and k >= 2 else []
     if not idx or min(len(i) for i in idx) < _SLAB_MIN_POINTS // 4:
         ext, nbrs = _triangulate(moved, backend)  # one piece (also when clustered along x)
-        return [(ext, nbrs, *_kept(moved, ext, -np.inf, np.inf, box))]
+        return [(ext, nbrs, *_kept(ext, -np.inf, np.inf, box, ghosts))]
     lo, hi = cuts.copy(), cuts[1:].copy()
     lo[0], hi[-1] = -np.inf, np.inf
 
     def slab(j):
         ext = idx[j][triangulate(moved[idx[j]], order=np.arange(len(idx[j])))[0]]
-        return (ext, None, *_kept(moved, ext, lo[j], hi[j], box))
+        return (ext, None, *_kept(ext, lo[j], hi[j], box, ghosts))
 
     with ThreadPoolExecutor(k) as pool:
         return list(pool.map(slab, range(k)))
 
 
 @njit(cache=True, nogil=True)
-def _kept_mask(moved, ext, lo, hi, box):
+def _kept_mask(ext, lo, hi, box, x, noise, orig, img):
+    """Keep the simplex ext[s] of ghost points (particle orig, image img) if it is the translate whose
+    circumcentre lies in the box, with x in [lo, hi): the circumcentre of its representative
+    (:func:`~dtfehydro.mesh.simplices.translate_sphere`), so every translate and every slab decides alike."""
     m, k = ext.shape
-    d = moved.shape[1]
+    d = x.shape[1]
     keep = np.zeros(m, dtype=np.bool_)
-    x = np.empty((k, d))
-    cof = np.zeros((k, d))
-    cen = np.empty(d)
+    xs, cof, cen = np.empty((k, d)), np.zeros((k, d)), np.empty(d)
+    ids, rel, key = np.empty(k, dtype=np.int64), np.empty((k, d), dtype=np.int64), np.empty(k, dtype=np.int64)
+    order = np.empty(k, dtype=np.int64)
     need = 0.0
     for s in range(m):
-        for a in range(k):
+        for a in range(k):  # vertices by (particle, image), insertion sort
+            p = ext[s, a]
+            kv = np.int64(orig[p])
             for c in range(d):
-                x[a, c] = moved[ext[s, a], c]
-        rad = circumsphere(x, cof, cen)
-        inside = cen[0] >= lo and cen[0] < hi
+                kv = kv * 3 + img[p, c] + 1
+            b = a - 1
+            while b >= 0 and key[b] > kv:
+                key[b + 1], order[b + 1] = key[b], order[b]
+                b -= 1
+            key[b + 1], order[b + 1] = kv, p
+        low = order[0]
+        for a in range(k):
+            ids[a] = orig[order[a]]
+            for c in range(d):
+                rel[a, c] = img[order[a], c] - img[low, c]
+        rad = translate_sphere(x, noise, box, ids, rel, xs, cof, cen)
+        inside = True
         for c in range(d):
-            inside = inside and cen[c] >= 0.0 and cen[c] < box[c]
-        if inside:
+            shift = np.floor(cen[c] / box[c])
+            inside = inside and img[low, c] == -shift
+        centre_x = cen[0] - np.floor(cen[0] / box[0]) * box[0]
+        if inside and centre_x >= lo and centre_x < hi:
             keep[s] = True
             need = max(need, rad)
     return keep, need
 
 
-def _kept(moved, ext, lo, hi, box):
-    """(simplices of ext whose circumcentre lies in the box with x in [lo, hi), their largest circumradius)."""
-    keep, need = _kept_mask(moved, ext, float(lo), float(hi), np.asarray(box, dtype=np.float64))
+def _kept(ext, lo, hi, box, ghosts):
+    """(simplices of ext that are the translate with circumcentre in the box, with x in [lo, hi), their largest
+    circumradius); ghosts = (positions, noise, particle, image) of the ghost points."""
+    x, noise, orig, img = ghosts
+    keep, need = _kept_mask(ext, float(lo), float(hi), np.asarray(box, dtype=np.float64), x, noise, orig, img)
     return ext[keep], need
 
 
@@ -410,7 +429,7 @@ def _periodic_delaunay(x, b, margin, backend, noise):
     for _ in range(20):
         pts, orig, img, moved = ghost_points(x, b, m, noise)
         # the backend tested the emptiness of the perturbed points' circumspheres
-        slabs = _slabs(moved, b, backend, m[0])
+        slabs = _slabs(moved, b, backend, m[0], (x, noise, orig, img))
         ext_keep = np.concatenate([kept for _, _, kept, _ in slabs])
         need = np.full(d, max(r for _, _, _, r in slabs))
         tiles, vol = _tiles(pts, ext_keep, vol_box)

@@ -41,7 +41,7 @@ class Tessellator:
         n, d = x.shape
         spacing = None if box is None else (float(np.prod(box)) / n) ** (1.0 / d)
         if self._mesh is not None and self._mesh.n == n:
-            out = self._mesh.update(x, x + self._noise)
+            out = self._mesh.update(x)
             self.last = {"method": "kinetic", **self._mesh.stats}
             if out is not None:
                 simp, images, rmax = out
@@ -58,7 +58,7 @@ class Tessellator:
         self.counts["rebuilt"] += 1
         self._mesh = None
         if self.kinetic and box is not None and d > 1:
-            self._mesh = KineticMesh.from_tessellation(tess, x, x + self._noise)
+            self._mesh = KineticMesh.from_tessellation(tess, x, self._noise)
         if box is not None:  # next rebuild's first guess: 15% above what this one needed
             self._margin_spacings = 1.15 * tess.margin_needed / spacing
         return tess

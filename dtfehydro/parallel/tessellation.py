@@ -20,7 +20,7 @@ import numpy as np
 from numba import njit
 
 from ..mesh.ghosts import PERTURBATION
-from ..mesh.simplices import circumsphere, simplex_points, star_sum, vertex_stars
+from ..mesh.simplices import simplex_points, star_sum, translate_sphere, vertex_stars
 from ..mesh.tessellation import canonical_order
 from ..validation import check_duplicates, check_positions
 from .cells import Region, halo_level
@@ -137,7 +137,7 @@ def _serial_translate(simplices, held, img, positions, noise, box):
     out_img = np.empty((m, k, d), dtype=np.int8)
     wide = False
     key, order = np.empty(k, dtype=np.int64), np.empty(k, dtype=np.int64)
-    rel = np.empty((k, d), dtype=np.int64)
+    rel, ids = np.empty((k, d), dtype=np.int64), np.empty(k, dtype=np.int64)
     x, cof, cen = np.empty((k, d)), np.zeros((k, d)), np.empty(d)
     for s in range(m):
         for a in range(k):
@@ -154,12 +154,11 @@ def _serial_translate(simplices, held, img, positions, noise, box):
         low = simplices[s, order[0]]
         for a in range(k):
             p = simplices[s, order[a]]
-            h = held[p]
-            out_id[s, a] = h
+            ids[a] = held[p]
+            out_id[s, a] = held[p]
             for q in range(d):
                 rel[a, q] = img[p, q] - img[low, q]
-                x[a, q] = positions[h, q] + rel[a, q] * box[q] + noise[h, q]
-        circumsphere(x, cof, cen)
+        translate_sphere(positions, noise, box, ids, rel, x, cof, cen)
         for q in range(d):
             shift = np.int64(np.floor(cen[q] / box[q]))
             for a in range(k):

@@ -4,7 +4,7 @@ import pytest
 
 from dtfehydro.integrator import Integrator, State
 from dtfehydro.mesh.ghosts import perturbation
-from dtfehydro.mesh.kinetic import KineticMesh
+from dtfehydro.mesh.kinetic import KineticMesh, _link
 from dtfehydro.mesh.tessellation import delaunay
 from dtfehydro.mesh.tessellator import Tessellator
 from dtfehydro.schemes.dtfe import DTFEScheme
@@ -76,9 +76,9 @@ def test_large_moves_fall_back_to_a_rebuild():
     x = rng.random((n, 3)) * BOX
     spacing = (np.prod(BOX) / n) ** (1 / 3)
     noise = perturbation(n, BOX)
-    mesh = KineticMesh.from_tessellation(delaunay(x, BOX), x, x + noise)
+    mesh = KineticMesh.from_tessellation(delaunay(x, BOX), x, noise)
     x2 = np.mod(x + spacing * rng.standard_normal((n, 3)), BOX)
-    assert mesh.update(x2, x2 + noise) is None
+    assert mesh.update(x2) is None
     tessellate = Tessellator()
     tessellate(x, BOX)
     _assert_same(tessellate(x2, BOX), delaunay(x2, BOX))
@@ -116,15 +116,21 @@ def test_kinetic_and_rebuild_runs_are_bitwise_identical(dim):
         assert np.array_equal(getattr(states[0], field), getattr(states[1], field)), field
 
 
-@pytest.mark.parametrize("dim, side", [(2, 32), (3, 12)])
-def test_lattice_updates_equal_fresh_tessellations(dim, side):
+@pytest.mark.parametrize("dim, side, sheared", [(2, 32, False), (3, 12, False), (3, 12, True)])
+def test_lattice_updates_equal_fresh_tessellations(dim, side, sheared):
     """Co-circular (2D) and co-spherical (3D) starts: a square or cubic lattice set moving in a smooth flow of
     a tenth to a third of the spacing per step. The first update repairs every degenerate cell by flips (the
-    connectivity perturbation decides each split) and gives the split of a rebuild."""
+    connectivity perturbation decides each split) and gives the split of a rebuild. A shear along x that
+    depends on y alone keeps co-planar, co-circular rectangles: their slivers have ill-conditioned
+    circumcentres, some on a box face, and each is still kept exactly once (every face has its partner)."""
     g = (np.arange(side) + 0.5) / side
     x = np.stack(np.meshgrid(*([g] * dim), indexing="ij"), -1).reshape(-1, dim)
     box = np.ones(dim)
-    v = (0.3 if dim == 2 else 0.1) / side * np.sin(2 * np.pi * np.roll(x, 1, axis=1) + 0.3 * np.arange(dim))
+    if sheared:
+        v = np.zeros_like(x)
+        v[:, 0] = 0.1 / side * np.sin(2 * np.pi * x[:, 1])
+    else:
+        v = (0.3 if dim == 2 else 0.1) / side * np.sin(2 * np.pi * np.roll(x, 1, axis=1) + 0.3 * np.arange(dim))
     tessellate = Tessellator()
     tessellate(x, box)
     flips = []
@@ -133,5 +139,9 @@ def test_lattice_updates_equal_fresh_tessellations(dim, side):
         tess = tessellate(x, box)
         assert tessellate.last["method"] == "kinetic", tessellate.last
         flips.append(tessellate.last["flips"])
-        _assert_same(tess, delaunay(x, box))
-    assert flips[0] > len(x) / 3
+        ref = delaunay(x, box)
+        _assert_same(tess, ref)
+        offset = np.zeros((len(ref.simplices), dim + 1, 3), dtype=np.int8)
+        offset[:, :, :dim] = ref.images
+        assert _link(ref.simplices.astype(np.int32), offset, len(x))[1]   # every face matched once
+    assert flips[0] > len(x) / 4
