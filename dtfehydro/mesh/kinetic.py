@@ -35,7 +35,7 @@ import numpy as np
 from numba import njit, prange
 
 from .bowyer_watson import in_sphere, insert_points, morton_order, orient, with_initial_simplex
-from .simplices import simplex_points, translate_sphere
+from .simplices import simplex_points, sphere_and_det, translate_is_certain, translate_sphere
 
 _CHUNK = 4096     # tetrahedra per parallel work item
 _NONE = np.empty(0, dtype=np.int64)
@@ -1006,7 +1006,8 @@ def _certify(mesh, tets):
 def _canonical(mesh, ntet, x, noise):
     """For every tetrahedron: the translate with its circumcentre in the box (offsets rewritten to it), the
     circumcentre that of its representative from the positions x and the connectivity perturbation noise
-    (:func:`~dtfehydro.mesh.simplices.translate_sphere`, as a rebuild chooses); its vertices sorted by
+    (:func:`~dtfehydro.mesh.simplices.translate_sphere`, as a rebuild chooses) unless the one at the mesh's
+    points certainly gives the same translate; its vertices sorted by
     (particle, image) key and the packed sort keys (hi, lo); the summed volume, the largest circumradius and
     whether every image is within one box."""
     vertex, offset, box, alive = mesh.vertex, mesh.offset, mesh.box, mesh.alive
@@ -1019,15 +1020,23 @@ def _canonical(mesh, ntet, x, noise):
     rmax = np.zeros(nch)
     okc = np.ones(nch, dtype=np.bool_)
     for c in prange(nch):
-        q = _scratch(mesh)
         key = np.empty(4, dtype=np.int64)
         xs, cof, cen = np.empty((nv, d)), np.zeros((nv, d)), np.empty(d)
         ids, rel, order = np.empty(nv, dtype=np.int64), np.empty((nv, d), dtype=np.int64), np.empty(nv, dtype=np.int64)
         for t in range(c * _CHUNK, min(ntet, (c + 1) * _CHUNK)):
             if not alive[t]:
                 continue
-            _put_tet(q, mesh, t)
-            vol[c] += _volume(q)
+            _put_tet(xs, mesh, t)
+            rad, det = sphere_and_det(xs, cof, cen)
+            vol[c] += det / (6.0 if d == 3 else 2.0)
+            if translate_is_certain(xs, cen, rad, det, box):
+                rmax[c] = max(rmax[c], rad)
+                for k in range(d):
+                    sh = np.int64(np.floor(cen[k] / box[k]))
+                    for m in range(nv):
+                        offset[t, m, k] -= sh
+                _sort_keys(vertex, offset, t, nv, key, within, hi, lo, okc, c)
+                continue
             for m in range(nv):  # the representative: vertices by particle (all distinct), the first at image 0
                 b = m - 1
                 while b >= 0 and vertex[t, order[b]] > vertex[t, m]:
@@ -1044,25 +1053,32 @@ def _canonical(mesh, ntet, x, noise):
                 sh = np.int64(np.floor(cen[k] / box[k])) + offset[t, low, k]
                 for m in range(nv):
                     offset[t, m, k] -= sh
-            for m in range(nv):
-                code = 0
-                for k in range(3):  # (in 2D the third digit is that of offset 0, which keeps the order)
-                    okc[c] = okc[c] and -1 <= offset[t, m, k] <= 1
-                    code = code * 3 + offset[t, m, k] + 1
-                key[m] = np.int64(vertex[t, m]) * 27 + code
-                within[t, m] = m
-            for m in range(1, nv):  # insertion sort of the D+1 keys
-                kv, wv = key[m], within[t, m]
-                b = m - 1
-                while b >= 0 and key[b] > kv:
-                    key[b + 1] = key[b]
-                    within[t, b + 1] = within[t, b]
-                    b -= 1
-                key[b + 1] = kv
-                within[t, b + 1] = wv
-            hi[t] = (key[0] << 32) | key[1]
-            lo[t] = (key[2] << 32) | (key[3] if nv == 4 else 0)
+            _sort_keys(vertex, offset, t, nv, key, within, hi, lo, okc, c)
     return hi, lo, within, vol.sum(), rmax.max(), okc.all()
+
+
+@njit(cache=True, inline="always")
+def _sort_keys(vertex, offset, t, nv, key, within, hi, lo, okc, c):
+    """The (particle, image) keys of tetrahedron t's vertices, sorted (``within``: their order), packed into the
+    sort keys (hi, lo); okc[c] false if an image is beyond one box."""
+    for m in range(nv):
+        code = 0
+        for k in range(3):  # (in 2D the third digit is that of offset 0, which keeps the order)
+            okc[c] = okc[c] and -1 <= offset[t, m, k] <= 1
+            code = code * 3 + offset[t, m, k] + 1
+        key[m] = np.int64(vertex[t, m]) * 27 + code
+        within[t, m] = m
+    for m in range(1, nv):  # insertion sort of the D+1 keys
+        kv, wv = key[m], within[t, m]
+        b = m - 1
+        while b >= 0 and key[b] > kv:
+            key[b + 1] = key[b]
+            within[t, b + 1] = within[t, b]
+            b -= 1
+        key[b + 1] = kv
+        within[t, b + 1] = wv
+    hi[t] = (key[0] << 32) | key[1]
+    lo[t] = (key[2] << 32) | (key[3] if nv == 4 else 0)
 
 
 @njit(cache=True)

@@ -131,12 +131,18 @@ def circumsphere(x, cof, cen):
     Solves 2 e_k . (c - x_0) = |e_k|^2 with the cofactor inverse of E. A flat simplex gets an infinite
     radius, so it never passes a containment test.
     """
+    return sphere_and_det(x, cof, cen)[0]
+
+
+@njit(cache=True, inline="always")
+def sphere_and_det(x, cof, cen):
+    """:func:`circumsphere`: (circumradius, det E)."""
     k, d = x.shape
     det = _cofactors(x, cof)
     if det == 0.0:
         for j in range(d):
             cen[j] = x[0, j]
-        return np.inf
+        return np.inf, det
     r2 = 0.0
     for j in range(d):
         acc = 0.0
@@ -149,7 +155,7 @@ def circumsphere(x, cof, cen):
         off = acc / det
         cen[j] = x[0, j] + off
         r2 += off * off
-    return np.sqrt(r2)
+    return np.sqrt(r2), det
 
 
 @njit(cache=True, inline="always")
@@ -166,6 +172,26 @@ def translate_sphere(positions, noise, box, ids, rel, xs, cof, cen):
         for q in range(d):
             xs[a, q] = positions[ids[a], q] + rel[a, q] * box[q] + noise[ids[a], q]
     return circumsphere(xs, cof, cen)
+
+
+@njit(cache=True, inline="always")
+def translate_is_certain(x, cen, rad, det, box, lo=-np.inf, hi=np.inf):
+    """Is the translate of simplex x (D+1, D) chosen by its circumcentre cen (:func:`sphere_and_det`: radius
+    rad, det E) certainly the one :func:`translate_sphere` chooses? True when cen is farther from every box
+    face (and from the cuts lo, hi along x) than 1e3 eps (|x| + rad) rad^D / |det E| (eps: the unit roundoff),
+    a generous bound on the centre's rounding error, which grows as a simplex flattens."""
+    k, d = x.shape
+    det = abs(det)
+    if det == 0.0 or not np.isfinite(rad):
+        return False
+    size = 0.0
+    for q in range(d):
+        size = max(size, abs(x[0, q]))
+    err = 1e3 * 1.1102230246251565e-16 * (size + rad) * rad**d / det
+    ok = abs(cen[0] - lo) > err and abs(cen[0] - hi) > err
+    for q in range(d):
+        ok = ok and abs(cen[q] - np.floor(cen[q] / box[q] + 0.5) * box[q]) > err
+    return ok
 
 
 @njit(cache=True, parallel=True)

@@ -37,7 +37,7 @@ from scipy.spatial import Delaunay, QhullError
 from ..validation import check_duplicates, check_positions
 from .bowyer_watson import triangulate
 from .ghosts import ghost_points, perturbation, perturbation_at_spacing
-from .simplices import bucket_order, circumspheres, signed_volumes_at, simplex_points, simplex_volumes, star_sum, star_sum_vectors, translate_sphere, vertex_stars
+from .simplices import bucket_order, circumspheres, signed_volumes_at, simplex_points, simplex_volumes, star_sum, sphere_and_det, star_sum_vectors, translate_is_certain, translate_sphere, vertex_stars
 
 # initial ghost margin in mean spacings: just above the largest Delaunay circumradius of Poisson sets
 # of ~1e5 points (1.6 in 3D, 2.2 in 2D); clustered sets grow it to the measured need.
@@ -187,10 +187,11 @@ def _slabs(moved, box, backend, margin, ghosts):
 
 
 @njit(cache=True, nogil=True)
-def _kept_mask(ext, lo, hi, box, x, noise, orig, img):
-    """Keep the simplex ext[s] of ghost points (particle orig, image img) if it is the translate whose
-    circumcentre lies in the box, with x in [lo, hi): the circumcentre of its representative
-    (:func:`~dtfehydro.mesh.simplices.translate_sphere`), so every translate and every slab decides alike."""
+def _kept_mask(moved, ext, lo, hi, box, x, noise, orig, img):
+    """Keep the simplex ext[s] of ghost points (connectivity coordinates moved, particle orig, image img) if it
+    is the translate whose circumcentre lies in the box, with x in [lo, hi): the circumcentre of its
+    representative (:func:`~dtfehydro.mesh.simplices.translate_sphere`), so every translate and every slab
+    decides alike; the circumcentre at the ghost coordinates decides where it certainly gives the same."""
     m, k = ext.shape
     d = x.shape[1]
     keep = np.zeros(m, dtype=np.bool_)
@@ -199,6 +200,18 @@ def _kept_mask(ext, lo, hi, box, x, noise, orig, img):
     order = np.empty(k, dtype=np.int64)
     need = 0.0
     for s in range(m):
+        for a in range(k):
+            for c in range(d):
+                xs[a, c] = moved[ext[s, a], c]
+        rad, det = sphere_and_det(xs, cof, cen)
+        if translate_is_certain(xs, cen, rad, det, box, lo, hi):
+            inside = cen[0] >= lo and cen[0] < hi
+            for c in range(d):
+                inside = inside and cen[c] >= 0.0 and cen[c] < box[c]
+            if inside:
+                keep[s] = True
+                need = max(need, rad)
+            continue
         for a in range(k):  # vertices by (particle, image), insertion sort
             p = ext[s, a]
             kv = np.int64(orig[p])
@@ -228,9 +241,10 @@ def _kept_mask(ext, lo, hi, box, x, noise, orig, img):
 
 def _kept(ext, lo, hi, box, ghosts):
     """(simplices of ext that are the translate with circumcentre in the box, with x in [lo, hi), their largest
-    circumradius); ghosts = (positions, noise, particle, image) of the ghost points."""
-    x, noise, orig, img = ghosts
-    keep, need = _kept_mask(ext, float(lo), float(hi), np.asarray(box, dtype=np.float64), x, noise, orig, img)
+    circumradius); ghosts = (connectivity coordinates, particle positions, noise, particle, image) of the ghost
+    points."""
+    moved, x, noise, orig, img = ghosts
+    keep, need = _kept_mask(moved, ext, float(lo), float(hi), np.asarray(box, dtype=np.float64), x, noise, orig, img)
     return ext[keep], need
 
 
@@ -429,7 +443,7 @@ def _periodic_delaunay(x, b, margin, backend, noise):
     for _ in range(20):
         pts, orig, img, moved = ghost_points(x, b, m, noise)
         # the backend tested the emptiness of the perturbed points' circumspheres
-        slabs = _slabs(moved, b, backend, m[0], (x, noise, orig, img))
+        slabs = _slabs(moved, b, backend, m[0], (moved, x, noise, orig, img))
         ext_keep = np.concatenate([kept for _, _, kept, _ in slabs])
         need = np.full(d, max(r for _, _, _, r in slabs))
         tiles, vol = _tiles(pts, ext_keep, vol_box)
