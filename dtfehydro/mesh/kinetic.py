@@ -35,7 +35,7 @@ import numpy as np
 from numba import njit, prange
 
 from .bowyer_watson import in_sphere, insert_points, morton_order, orient, with_initial_simplex
-from .simplices import simplex_points, sphere_and_det, translate_is_certain, translate_sphere
+from .simplices import simplex_points, translate_is_certain, translate_sphere
 
 _CHUNK = 4096     # tetrahedra per parallel work item
 _NONE = np.empty(0, dtype=np.int64)
@@ -459,26 +459,25 @@ def _try_flip(mesh, t, j, stack, nst, q, ws):
     u = mesh.neighbour[t, j]
     _flip_points(mesh, t, j, u, q, ws)
     rem[0], rem[1] = t, u
-    if mesh.vertex.shape[1] == 3:  # 2D: edge 0-1, far vertices 2 (t) and 3 (u)
-        s0, s1 = orient(q, 2, 3, 0, 0), orient(q, 2, 3, 1, 0)
-        if s0 == 0 or s1 == 0 or s0 == s1:
+    if mesh.vertex.shape[1] == 3:  # 2D: edge 0-1, far vertices 2 (t) and 3 (u): the 2-2 flip if 2-3 crosses it
+        if orient(q, 2, 3, 0, 0) * orient(q, 2, 3, 1, 0) >= 0:
             return 0, nst
-        new[0, 0], new[0, 1], new[0, 2] = (2, 3, 0) if s0 > 0 else (3, 2, 0)
-        new[1, 0], new[1, 1], new[1, 2] = (2, 3, 1) if s1 > 0 else (3, 2, 1)
-        nst = _replace(mesh, 2, 2, ws, stack, nst)
-        return (1 if nst >= 0 else -1), nst
-    for e in range(3):  # side of the segment 3-4 on which edge (e, e+1) of the face passes
-        sg[e] = orient(q, 3, 4, e, (e + 1) % 3)
-    if sg[0] == 0 or sg[1] == 0 or sg[2] == 0:
-        return 0, nst
-    if sg[0] == sg[1] and sg[1] == sg[2]:  # 2-3
-        nrem, nnew = 2, 3
-        for e in range(3):
-            new[e, 0], new[e, 1], new[e, 2], new[e, 3] = 3, 4, e, (e + 1) % 3
+        nrem, nnew = 2, 2
+        for e in range(2):
+            new[e, 0], new[e, 1], new[e, 2] = 2, 3, e
     else:
-        if not _plan_32(mesh, t, j, u, ws):
+        for e in range(3):  # side of the segment 3-4 on which edge (e, e+1) of the face passes
+            sg[e] = orient(q, 3, 4, e, (e + 1) % 3)
+        if sg[0] == 0 or sg[1] == 0 or sg[2] == 0:
             return 0, nst
-        nrem, nnew = 3, 2
+        if sg[0] == sg[1] and sg[1] == sg[2]:  # 2-3
+            nrem, nnew = 2, 3
+            for e in range(3):
+                new[e, 0], new[e, 1], new[e, 2], new[e, 3] = 3, 4, e, (e + 1) % 3
+        else:
+            if not _plan_32(mesh, t, j, u, ws):
+                return 0, nst
+            nrem, nnew = 3, 2
     for i in range(nnew):
         s = orient(q, new[i, 0], new[i, 1], new[i, 2], new[i, 3])
         if s == 0:
@@ -1002,6 +1001,27 @@ def _certify(mesh, tets):
 
 # -------------------------------------------------------------------------------- canonical output
 
+@njit(cache=True, inline="always")
+def _circumcentre(q):
+    """(circumcentre relative to row 0 (third component 0 in 2D), det E) of the simplex in rows 0-D of q."""
+    if q.shape[1] == 2:
+        a0, a1 = q[1, 0] - q[0, 0], q[1, 1] - q[0, 1]
+        b0, b1 = q[2, 0] - q[0, 0], q[2, 1] - q[0, 1]
+        aa, bb = a0 * a0 + a1 * a1, b0 * b0 + b1 * b1
+        det = a0 * b1 - a1 * b0
+        return (b1 * aa - a1 * bb) / (2.0 * det), (a0 * bb - b0 * aa) / (2.0 * det), 0.0, det
+    a0, a1, a2 = q[1, 0] - q[0, 0], q[1, 1] - q[0, 1], q[1, 2] - q[0, 2]
+    b0, b1, b2 = q[2, 0] - q[0, 0], q[2, 1] - q[0, 1], q[2, 2] - q[0, 2]
+    d0, d1, d2 = q[3, 0] - q[0, 0], q[3, 1] - q[0, 1], q[3, 2] - q[0, 2]
+    aa, bb, dd = a0 * a0 + a1 * a1 + a2 * a2, b0 * b0 + b1 * b1 + b2 * b2, d0 * d0 + d1 * d1 + d2 * d2
+    e0, e1, e2 = b1 * d2 - b2 * d1, b2 * d0 - b0 * d2, b0 * d1 - b1 * d0  # b x d
+    f0, f1, f2 = d1 * a2 - d2 * a1, d2 * a0 - d0 * a2, d0 * a1 - d1 * a0  # d x a
+    g0, g1, g2 = a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0  # a x b
+    det = a0 * e0 + a1 * e1 + a2 * e2
+    return ((aa * e0 + bb * f0 + dd * g0) / (2.0 * det), (aa * e1 + bb * f1 + dd * g1) / (2.0 * det),
+            (aa * e2 + bb * f2 + dd * g2) / (2.0 * det), det)
+
+
 @njit(cache=True, parallel=True)
 def _canonical(mesh, ntet, x, noise):
     """For every tetrahedron: the translate with its circumcentre in the box (offsets rewritten to it), the
@@ -1027,30 +1047,28 @@ def _canonical(mesh, ntet, x, noise):
             if not alive[t]:
                 continue
             _put_tet(xs, mesh, t)
-            rad, det = sphere_and_det(xs, cof, cen)
+            r0, r1, r2, det = _circumcentre(xs)
             vol[c] += det / (6.0 if d == 3 else 2.0)
-            if translate_is_certain(xs, cen, rad, det, box):
-                rmax[c] = max(rmax[c], rad)
-                for k in range(d):
-                    sh = np.int64(np.floor(cen[k] / box[k]))
-                    for m in range(nv):
-                        offset[t, m, k] -= sh
-                _sort_keys(vertex, offset, t, nv, key, within, hi, lo, okc, c)
-                continue
-            for m in range(nv):  # the representative: vertices by particle (all distinct), the first at image 0
-                b = m - 1
-                while b >= 0 and vertex[t, order[b]] > vertex[t, m]:
-                    order[b + 1] = order[b]
-                    b -= 1
-                order[b + 1] = m
-            low = order[0]
-            for m in range(nv):
-                ids[m] = vertex[t, order[m]]
-                for k in range(d):
-                    rel[m, k] = offset[t, order[m], k] - offset[t, low, k]
-            rmax[c] = max(rmax[c], translate_sphere(x, noise, box, ids, rel, xs, cof, cen))
+            rad = np.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
             for k in range(d):
-                sh = np.int64(np.floor(cen[k] / box[k])) + offset[t, low, k]
+                cen[k] = xs[0, k] + (r0 if k == 0 else r1 if k == 1 else r2)
+            base = -1  # the mesh frame's circumcentre decides, or (base >= 0) the representative's
+            if not translate_is_certain(xs, cen, rad, det, box):
+                for m in range(nv):  # the representative: vertices by particle (all distinct), the first at image 0
+                    b = m - 1
+                    while b >= 0 and vertex[t, order[b]] > vertex[t, m]:
+                        order[b + 1] = order[b]
+                        b -= 1
+                    order[b + 1] = m
+                base = order[0]
+                for m in range(nv):
+                    ids[m] = vertex[t, order[m]]
+                    for k in range(d):
+                        rel[m, k] = offset[t, order[m], k] - offset[t, base, k]
+                rad = translate_sphere(x, noise, box, ids, rel, xs, cof, cen)
+            rmax[c] = max(rmax[c], rad)
+            for k in range(d):
+                sh = np.int64(np.floor(cen[k] / box[k])) + (offset[t, base, k] if base >= 0 else 0)
                 for m in range(nv):
                     offset[t, m, k] -= sh
             _sort_keys(vertex, offset, t, nv, key, within, hi, lo, okc, c)

@@ -158,7 +158,7 @@ def sphere_and_det(x, cof, cen):
     return np.sqrt(r2), det
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def translate_sphere(positions, noise, box, ids, rel, xs, cof, cen):
     """Circumsphere (centre into cen (D,), radius returned) of the periodic simplex of particles ids (D+1,),
     sorted by id, at images rel (D+1, D) relative to the first, from the connectivity coordinates
@@ -187,7 +187,7 @@ def translate_is_certain(x, cen, rad, det, box, lo=-np.inf, hi=np.inf):
     size = 0.0
     for q in range(d):
         size = max(size, abs(x[0, q]))
-    err = 1e3 * 1.1102230246251565e-16 * (size + rad) * rad**d / det
+    err = 1e3 * 1.1102230246251565e-16 * (size + rad) * rad * rad * (rad if d == 3 else 1.0) / det
     ok = abs(cen[0] - lo) > err and abs(cen[0] - hi) > err
     for q in range(d):
         ok = ok and abs(cen[q] - np.floor(cen[q] / box[q] + 0.5) * box[q]) > err
