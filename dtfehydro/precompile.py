@@ -155,6 +155,17 @@ def _source_hash():
     return h.hexdigest()
 
 
+def _cache_files():
+    """numba's cache files (.nbi, .nbc) of the package's kernels: in its __pycache__ directories, or under
+    NUMBA_CACHE_DIR in the directories numba names after the package's source directories (name_hash)."""
+    root = os.environ.get("NUMBA_CACHE_DIR")
+    if not root:
+        return [*_PACKAGE.rglob("__pycache__/*.nbi"), *_PACKAGE.rglob("__pycache__/*.nbc")]
+    names = {_PACKAGE.name} | {p.parent.name for p in _PACKAGE.rglob("*.py")}
+    return [f for pattern in ("*/*.nbi", "*/*.nbc") for f in pathlib.Path(root).glob(pattern)
+            if f.parent.name.rsplit("_", 1)[0] in names]
+
+
 def cache_is_current():
     """True when :func:`compile_kernels` ran to the end on the current sources (nothing left to compile)."""
     try:
@@ -177,8 +188,18 @@ def compile_kernels(jobs=None, progress=None):
     -------
     dict
         Seconds per workload.
+
+    When the sources changed since the last complete compilation (:func:`cache_is_current`), the package's
+    cached kernels are deleted first: numba checks only a kernel's own file, so a kernel that inlines a
+    function of another file would keep the old code.
     """
     jobs = max(1, min(jobs or os.cpu_count() or 1, len(CHAINS)))
+    if not cache_is_current():
+        for path in _cache_files():
+            try:
+                path.unlink(missing_ok=True)
+            except OSError:  # a read-only install
+                pass
     done = {}
     with ProcessPoolExecutor(jobs, mp_context=get_context("spawn")) as pool:
         for chain in pool.map(_run, CHAINS):

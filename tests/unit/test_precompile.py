@@ -14,6 +14,23 @@ def test_stamp_written_after_a_complete_compilation(tmp_path, monkeypatch):
     assert not precompile.cache_is_current()
 
 
+def test_changed_sources_clear_the_cached_kernels(tmp_path, monkeypatch):
+    """A kernel's cache is checked against its own file only, so after a change anywhere in the package the
+    package's cached kernels are deleted before compiling; other projects' cache files stay."""
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    ours, theirs = tmp_path / "mesh_0123abcd", tmp_path / "elsewhere_0123abcd"
+    for folder in (ours, theirs):
+        folder.mkdir()
+        (folder / "kernel-12.py311.nbi").write_text("index")
+        (folder / "kernel-12.py311.1.nbc").write_text("code")
+    (tmp_path / "dtfehydro-compiled.txt").write_text("another version of the sources\n")
+    monkeypatch.setattr(precompile, "CHAINS", ((precompile._flows,),))
+    precompile.compile_kernels(jobs=1)
+    assert not list(ours.iterdir())
+    assert sorted(p.name for p in theirs.iterdir()) == ["kernel-12.py311.1.nbc", "kernel-12.py311.nbi"]
+    assert precompile.cache_is_current()
+
+
 def test_bad_job_count_exits_2(capsys):
     assert main(["compile", "--jobs", "0"]) == 2
     assert capsys.readouterr().err.strip() == "dtfehydro: error: --jobs must be >= 1, got 0"
