@@ -1042,7 +1042,7 @@ def _canonical(mesh, ntet, x, noise):
     for c in prange(nch):
         key = np.empty(4, dtype=np.int64)
         xs, cof, cen = np.empty((nv, d)), np.zeros((nv, d)), np.empty(d)
-        ids, rel, order = np.empty(nv, dtype=np.int64), np.empty((nv, d), dtype=np.int64), np.empty(nv, dtype=np.int64)
+        parts, imgs, order = np.empty(nv, dtype=np.int64), np.empty((nv, d), dtype=np.int64), np.empty(nv, dtype=np.int64)
         for t in range(c * _CHUNK, min(ntet, (c + 1) * _CHUNK)):
             if not alive[t]:
                 continue
@@ -1054,18 +1054,12 @@ def _canonical(mesh, ntet, x, noise):
                 cen[k] = xs[0, k] + (r0 if k == 0 else r1 if k == 1 else r2)
             base = -1  # the mesh frame's circumcentre decides, or (base >= 0) the representative's
             if not translate_is_certain(xs, cen, rad, det, box):
-                for m in range(nv):  # the representative: vertices by particle (all distinct), the first at image 0
-                    b = m - 1
-                    while b >= 0 and vertex[t, order[b]] > vertex[t, m]:
-                        order[b + 1] = order[b]
-                        b -= 1
-                    order[b + 1] = m
-                base = order[0]
                 for m in range(nv):
-                    ids[m] = vertex[t, order[m]]
+                    parts[m] = vertex[t, m]
                     for k in range(d):
-                        rel[m, k] = offset[t, order[m], k] - offset[t, base, k]
-                rad = translate_sphere(x, noise, box, ids, rel, xs, cof, cen)
+                        imgs[m, k] = offset[t, m, k]
+                rad = translate_sphere(x, noise, box, parts, imgs, order, xs, cof, cen)
+                base = order[0]
             rmax[c] = max(rmax[c], rad)
             for k in range(d):
                 sh = np.int64(np.floor(cen[k] / box[k])) + (offset[t, base, k] if base >= 0 else 0)

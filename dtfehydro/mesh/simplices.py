@@ -159,19 +159,40 @@ def sphere_and_det(x, cof, cen):
 
 
 @njit(cache=True)
-def translate_sphere(positions, noise, box, ids, rel, xs, cof, cen):
-    """Circumsphere (centre into cen (D,), radius returned) of the periodic simplex of particles ids (D+1,),
-    sorted by id, at images rel (D+1, D) relative to the first, from the connectivity coordinates
-    positions + rel box + noise of this translation-invariant representative (xs, cof: (D+1, D) workspace).
+def translate_sphere(positions, noise, box, parts, imgs, order, xs, cof, cen):
+    """Circumsphere (centre into cen (D,), radius returned) of the periodic simplex with vertex particles
+    parts (D+1,) at images imgs (D+1, D), any translate, computed from its translation-invariant representative:
+    the vertices in (particle, image) order (into ``order``; order[0] is the reference vertex), at the
+    connectivity coordinates positions + (image - image of the reference) box + noise (xs, cof: (D+1, D)
+    workspace).
 
     Every translate of a simplex, in any frame (ghost images, a kinetic mesh, a rank's held points), gives the
     same bits, so the translate chosen from it, the one whose circumcentre is in the box, is chosen alike
     everywhere, even for a sliver whose circumcentre is ill-conditioned (docs/tessellation.md §1)."""
     k, d = xs.shape
+    for a in range(k):  # insertion sort of the vertices by (particle, image)
+        b = a - 1
+        while b >= 0 and _vertex_after(parts, imgs, order[b], a, d):
+            order[b + 1] = order[b]
+            b -= 1
+        order[b + 1] = a
+    low = order[0]
     for a in range(k):
+        o = order[a]
         for q in range(d):
-            xs[a, q] = positions[ids[a], q] + rel[a, q] * box[q] + noise[ids[a], q]
+            xs[a, q] = positions[parts[o], q] + (imgs[o, q] - imgs[low, q]) * box[q] + noise[parts[o], q]
     return circumsphere(xs, cof, cen)
+
+
+@njit(cache=True, inline="always")
+def _vertex_after(parts, imgs, a, b, d):
+    """Does vertex a come after vertex b in (particle, image) order?"""
+    if parts[a] != parts[b]:
+        return parts[a] > parts[b]
+    for q in range(d):
+        if imgs[a, q] != imgs[b, q]:
+            return imgs[a, q] > imgs[b, q]
+    return False
 
 
 @njit(cache=True, inline="always")

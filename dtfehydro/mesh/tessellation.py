@@ -196,8 +196,7 @@ def _kept_mask(moved, ext, lo, hi, box, x, noise, orig, img):
     d = x.shape[1]
     keep = np.zeros(m, dtype=np.bool_)
     xs, cof, cen = np.empty((k, d)), np.zeros((k, d)), np.empty(d)
-    ids, rel, key = np.empty(k, dtype=np.int64), np.empty((k, d), dtype=np.int64), np.empty(k, dtype=np.int64)
-    order = np.empty(k, dtype=np.int64)
+    parts, imgs, order = np.empty(k, dtype=np.int64), np.empty((k, d), dtype=np.int64), np.empty(k, dtype=np.int64)
     need = 0.0
     for s in range(m):
         for a in range(k):
@@ -212,26 +211,14 @@ def _kept_mask(moved, ext, lo, hi, box, x, noise, orig, img):
                 keep[s] = True
                 need = max(need, rad)
             continue
-        for a in range(k):  # vertices by (particle, image), insertion sort
-            p = ext[s, a]
-            kv = np.int64(orig[p])
-            for c in range(d):
-                kv = kv * 3 + img[p, c] + 1
-            b = a - 1
-            while b >= 0 and key[b] > kv:
-                key[b + 1], order[b + 1] = key[b], order[b]
-                b -= 1
-            key[b + 1], order[b + 1] = kv, p
-        low = order[0]
         for a in range(k):
-            ids[a] = orig[order[a]]
+            parts[a] = orig[ext[s, a]]
             for c in range(d):
-                rel[a, c] = img[order[a], c] - img[low, c]
-        rad = translate_sphere(x, noise, box, ids, rel, xs, cof, cen)
-        inside = True
+                imgs[a, c] = img[ext[s, a], c]
+        rad = translate_sphere(x, noise, box, parts, imgs, order, xs, cof, cen)
+        inside = True  # this translate is the chosen one: its reference vertex at minus the centre's box
         for c in range(d):
-            shift = np.floor(cen[c] / box[c])
-            inside = inside and img[low, c] == -shift
+            inside = inside and imgs[order[0], c] == -np.floor(cen[c] / box[c])
         centre_x = cen[0] - np.floor(cen[0] / box[0]) * box[0]
         if inside and centre_x >= lo and centre_x < hi:
             keep[s] = True

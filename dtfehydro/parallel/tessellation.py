@@ -136,33 +136,20 @@ def _serial_translate(simplices, held, img, positions, noise, box):
     out_id = np.empty((m, k), dtype=np.int64)
     out_img = np.empty((m, k, d), dtype=np.int8)
     wide = False
-    key, order = np.empty(k, dtype=np.int64), np.empty(k, dtype=np.int64)
-    rel, ids = np.empty((k, d), dtype=np.int64), np.empty(k, dtype=np.int64)
+    parts, imgs, order = np.empty(k, dtype=np.int64), np.empty((k, d), dtype=np.int64), np.empty(k, dtype=np.int64)
     x, cof, cen = np.empty((k, d)), np.zeros((k, d)), np.empty(d)
     for s in range(m):
         for a in range(k):
-            order[a] = a
-            p = simplices[s, a]
-            key[a] = held[p]
+            parts[a] = held[simplices[s, a]]
             for q in range(d):
-                key[a] = key[a] * 5 + img[p, q] + 2
-        for a in range(1, k):  # stable insertion sort of the k vertices by key
-            b = a
-            while b > 0 and key[order[b - 1]] > key[order[b]]:
-                order[b - 1], order[b] = order[b], order[b - 1]
-                b -= 1
-        low = simplices[s, order[0]]
+                imgs[a, q] = img[simplices[s, a], q]
+        translate_sphere(positions, noise, box, parts, imgs, order, x, cof, cen)
         for a in range(k):
-            p = simplices[s, order[a]]
-            ids[a] = held[p]
-            out_id[s, a] = held[p]
-            for q in range(d):
-                rel[a, q] = img[p, q] - img[low, q]
-        translate_sphere(positions, noise, box, ids, rel, x, cof, cen)
+            out_id[s, a] = parts[order[a]]
         for q in range(d):
             shift = np.int64(np.floor(cen[q] / box[q]))
             for a in range(k):
-                r = rel[a, q] - shift
+                r = imgs[order[a], q] - imgs[order[0], q] - shift
                 wide |= r < -1 or r > 1
                 out_img[s, a, q] = r
     return out_id, out_img, wide
