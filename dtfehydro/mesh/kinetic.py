@@ -264,7 +264,8 @@ def _move(mesh, ntet, s):
             for a in range(nv):
                 v = vertex[t, a]
                 for k in range(d):
-                    offset[t, a, k] += s[v, k]
+                    if s[v, k] != 0:  # most particles did not wrap: leave their offsets untouched
+                        offset[t, a, k] += s[v, k]
 
 
 @njit(cache=True, parallel=True)
