@@ -116,6 +116,8 @@ class DTFEScheme(HydroScheme):
         Fraction of the pressure kept at topology changes (:meth:`topology_changed`).
     flip_relaxation : float
         Relaxation time of the volume offsets in units of l_i/c_i (0: off; :meth:`topology_changed`).
+    flip_relaxation_compression : float
+        Further relaxation rate of the offsets, in units of the compression rate max(0, -(div v)_i) (0: off).
     residual_viscosity : float
         Strength alpha of the friction on the non-linear part of the velocity field (0: off).
     """
@@ -139,7 +141,7 @@ class DTFEScheme(HydroScheme):
     def __init__(self, gamma, viscosity_C1=0.25, viscosity_C2=1.0, tessellation="auto", retriangulation="kinetic",
                  viscosity_switch=None, viscosity_switch_min=0.05, viscosity_switch_decay=0.1, conduction=0.5,
                  conduction_switch=True, regularisation=0.0, flip_remap=0.0, flip_relaxation=100.0,
-                 residual_viscosity=0.02):
+                 flip_relaxation_compression=0.0, residual_viscosity=0.02):
         super().__init__(gamma)
         self.C1 = float(viscosity_C1)
         self.C2 = float(viscosity_C2)
@@ -148,6 +150,7 @@ class DTFEScheme(HydroScheme):
                                   conduction_switch, regularisation)
         self.flip_remap = float(flip_remap)
         self.flip_relaxation = float(flip_relaxation)
+        self.flip_relaxation_compression = float(flip_relaxation_compression)
         self.residual_viscosity = float(residual_viscosity)
 
     def geometry(self, x, m, box):
@@ -184,14 +187,17 @@ class DTFEScheme(HydroScheme):
         return {**self.noise.fields(), **({VOLUME_OFFSET: 0.0} if self.flip_relaxation > 0.0 else {})}
 
     def update_auxiliary(self, geo, u, v, aux, dt_previous):
-        """Evolve the switches and relax the volume offsets at the start of a step."""
+        """Evolve the switches and relax the volume offsets at the start of a step: at the rate c_i/(tau l_i),
+        plus k max(0, -(div v)_i) with ``flip_relaxation_compression`` k (docs/noise.md §4)."""
         if self.flip_relaxation > 0.0:  # a geometry built from the positions alone (a restart) takes the offsets
             self._offset_density(geo, aux)  # first, so the lengths are the same as in an uninterrupted run
         c = self.sound_speed(geo, u)
-        self.noise.update(self.velocity_divergence(geo, v), geo, geo.faces, c, u, aux, dt_previous)
+        div = self.velocity_divergence(geo, v)
+        self.noise.update(div, geo, geo.faces, c, u, aux, dt_previous)
         if self.flip_relaxation > 0.0:
             delta = aux[VOLUME_OFFSET]
-            change = delta * np.expm1(-dt_previous * c / (self.flip_relaxation * geo.lengths))
+            rate = c / (self.flip_relaxation * geo.lengths) + self.flip_relaxation_compression * np.maximum(-div, 0.0)
+            change = delta * np.expm1(-dt_previous * rate)
             # the offsets sum to zero; what the unequal rates leave over is shared in proportion to W_i
             aux[VOLUME_OFFSET] = delta + change - geo.W * (geo.total(change) / geo.total(geo.W))
             self._offset_density(geo, aux)

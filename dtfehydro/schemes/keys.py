@@ -53,4 +53,8 @@ FLIP_REMAP_KEYS = {
     "flip_relaxation": Key(float, 100.0, non_negative, doc="DTFE: absorb the jump of a particle's star volume at a "
                                                          "topology change in a volume offset that relaxes back "
                                                          "over this many l_i/c_i (0: off, the jump acts at once)"),
+    "flip_relaxation_compression": Key(float, 0.0, non_negative,
+                                       doc="DTFE: relax the volume offsets also at this multiple of the particle's "
+                                           "compression rate max(0, -(div v)_i), so a shock releases what its "
+                                           "flips hid (0: off)"),
 }

@@ -224,6 +224,40 @@ def test_flip_relaxation_keeps_the_density_continuous_and_the_volume_exact():
     assert np.allclose(geo2.lengths, (effective / (d + 1)) ** (1 / d), rtol=1e-12)
 
 
+def test_compression_relaxes_the_offsets_where_the_flow_converges():
+    """docs/noise.md §4: with ``flip_relaxation_compression`` k the offsets of converging particles relax at
+    c_i/(tau l_i) + k |div v_i|, those of expanding ones as without it; sum_i delta_i stays zero."""
+    from dtfehydro.schemes.dtfe import VOLUME_OFFSET
+
+    rng = np.random.default_rng(5)
+    k, d = 11, 3
+    grid = (np.stack(np.meshgrid(*[np.arange(k)] * d, indexing="ij"), -1).reshape(-1, d) + 0.5) / k
+    x = np.mod(grid + rng.uniform(-0.3, 0.3, grid.shape) / k, 1.0)
+    n = len(x)
+    m, u = np.full(n, 1.0 / n), np.ones(n)
+    v = np.zeros((n, d))
+    v[:, 0] = 0.3 * np.sin(2 * np.pi * x[:, 0])  # converging around x = 0.5, expanding around x = 0
+    relaxed = {}
+    for kc in (0.0, 2.0):
+        scheme = DTFEScheme(5 / 3, flip_relaxation_compression=kc)
+        geo = scheme.geometry(x, m, np.ones(d))
+        aux = {name: np.full(n, value) for name, value in scheme.auxiliary_fields().items()}
+        offsets = 0.1 * geo.W / (d + 1) * rng.choice([-1.0, 1.0], n)
+        aux[VOLUME_OFFSET] = offsets - geo.W * offsets.sum() / geo.W.sum()
+        start = aux[VOLUME_OFFSET].copy()
+        scheme.update_auxiliary(geo, u, v, aux, 0.05)
+        assert abs(aux[VOLUME_OFFSET].sum()) < 1e-14 * geo.W.sum()
+        relaxed[kc] = aux[VOLUME_OFFSET] / start
+        div = scheme.velocity_divergence(geo, v)
+    converging, expanding = div < -0.5, div > 0.5
+    assert converging.sum() > 100 and expanding.sum() > 100
+    # the extra factor exp(-k |div| dt) (0.83-0.95 here), up to the common share that keeps the sum zero
+    assert np.allclose(relaxed[2.0][converging], relaxed[0.0][converging] * np.exp(-2.0 * -div[converging] * 0.05),
+                       rtol=5e-3)
+    assert np.allclose(relaxed[2.0][expanding], relaxed[0.0][expanding], rtol=5e-3)
+    assert np.median(relaxed[2.0][converging]) < np.median(relaxed[0.0][converging]) - 0.05
+
+
 def test_time_step_of_effective_volumes_ignores_the_raw_stars():
     """docs/noise.md §8: offsets that make every effective volume V/N give every particle the length (V/N)^(1/D)
     and the time step of that uniform medium, however irregular the raw stars W_i; the conduction's stability
