@@ -156,7 +156,7 @@ def _line(x, box):
                         _location=(ext_pts, ext_orig.astype(np.int64), ext_simp, nb))
 
 
-def _slabs(moved, box, backend, margin, ghosts):
+def _slabs(ghosts, box, backend, margin):
     """Triangulations of the ghost-extended point set and the simplices each one keeps: the one translate of
     each periodic simplex whose circumcentre lies in the box and in the slab's range [lo, hi) along x.
     Returns [(simplices, neighbours, kept simplices, largest kept circumradius)].
@@ -165,8 +165,9 @@ def _slabs(moved, box, backend, margin, ghosts):
     each holding the points within the margin of its range, triangulated and filtered on parallel threads
     (nothing of it holds the GIL). A simplex kept by a slab (circumcentre in its range, radius <= margin) has
     its circumsphere inside the slab's points, so it is the same Delaunay simplex as in one global
-    triangulation. ``ghosts``: see :func:`_kept`.
+    triangulation. ``ghosts``: see :func:`_kept`; its first entry, the connectivity coordinates, is triangulated.
     """
+    moved = ghosts[0]
     width = box[0]
     k = min(get_num_threads(), len(moved) // _SLAB_MIN_POINTS, int(width // (2.0 * margin)))
     cuts = width * np.arange(k + 1) / max(k, 1)
@@ -430,7 +431,7 @@ def _periodic_delaunay(x, b, margin, backend, noise):
     for _ in range(20):
         pts, orig, img, moved = ghost_points(x, b, m, noise)
         # the backend tested the emptiness of the perturbed points' circumspheres
-        slabs = _slabs(moved, b, backend, m[0], (moved, x, noise, orig, img))
+        slabs = _slabs((moved, x, noise, orig, img), b, backend, m[0])
         ext_keep = np.concatenate([kept for _, _, kept, _ in slabs])
         need = np.full(d, max(r for _, _, _, r in slabs))
         tiles, vol = _tiles(pts, ext_keep, vol_box)
