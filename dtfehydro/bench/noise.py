@@ -23,6 +23,7 @@ VARIANTS = (
     ("flip relaxation 100 + conduction 0.5", "dtfe", {"residual_viscosity": 0.0}),
     ("DTFE default (the same + residual viscosity 0.02)", "dtfe", {}),
     ("DTFE default + regularisation 0.1", "dtfe", {"regularisation": 0.1}),
+    ("DTFE default + offset force 1", "dtfe", {"offset_force": 1.0}),
     ("VPH, no switch, no conduction", "vph", {"viscosity_switch": False, "conduction": 0.0}),
     ("VPH default (switch + conduction 0.5)", "vph", {}),
     ("SPH", "sph", {}),

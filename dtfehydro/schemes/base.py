@@ -26,6 +26,7 @@ class ForceTerms(NamedTuple):
     heating: np.ndarray | None = None  #: velocity-independent m_i du_i/dt (artificial conduction), or None
     shape: object = None   #: the regularisation's frozen weights and faces (docs/noise.md §3), or None
     friction: object = None  #: the residual viscosity's per-piece frictions (docs/noise.md §7), or None
+    offset: np.ndarray | None = None  #: the pressure forces on the volume offsets (docs/noise.md §9), or None
 
 
 class HydroScheme(ABC):

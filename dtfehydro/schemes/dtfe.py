@@ -44,6 +44,7 @@ from .base import ForceTerms, HydroScheme
 from .conduction import face_conductances
 from .keys import FLIP_REMAP_KEYS, NOISE_KEYS, SHOCK_SWITCH_KEYS, TESSELLATION_KEYS
 from .noise import NoiseControl
+from .offset_force import offset_forces, offset_heating
 from .residual_viscosity import residual_forces, residual_heating
 
 #: Snapshot name of the volume offsets of ``flip_relaxation``.
@@ -118,6 +119,8 @@ class DTFEScheme(HydroScheme):
         Relaxation time of the volume offsets in units of l_i/c_i (0: off; :meth:`topology_changed`).
     flip_relaxation_compression : float
         Further relaxation rate of the offsets, in units of the compression rate max(0, -(div v)_i) (0: off).
+    offset_force : float
+        Strength of the pressure force on the volume offsets (0: off; :mod:`~dtfehydro.schemes.offset_force`).
     residual_viscosity : float
         Strength alpha of the friction on the non-linear part of the velocity field (0: off).
     """
@@ -141,7 +144,7 @@ class DTFEScheme(HydroScheme):
     def __init__(self, gamma, viscosity_C1=0.25, viscosity_C2=1.0, tessellation="auto", retriangulation="kinetic",
                  viscosity_switch=None, viscosity_switch_min=0.05, viscosity_switch_decay=0.1, conduction=0.5,
                  conduction_switch=True, regularisation=0.0, flip_remap=0.0, flip_relaxation=100.0,
-                 flip_relaxation_compression=0.0, residual_viscosity=0.02):
+                 flip_relaxation_compression=0.0, offset_force=0.0, residual_viscosity=0.02):
         super().__init__(gamma)
         self.C1 = float(viscosity_C1)
         self.C2 = float(viscosity_C2)
@@ -151,6 +154,7 @@ class DTFEScheme(HydroScheme):
         self.flip_remap = float(flip_remap)
         self.flip_relaxation = float(flip_relaxation)
         self.flip_relaxation_compression = float(flip_relaxation_compression)
+        self.offset_force = float(offset_force)
         self.residual_viscosity = float(residual_viscosity)
 
     def geometry(self, x, m, box):
@@ -289,7 +293,11 @@ class DTFEScheme(HydroScheme):
             Fr, friction = residual_forces(geo, geo.faces, geo.density, self.sound_speed(geo, u), v,
                                            self.residual_viscosity)
             F = F + Fr
-        return F, ForceTerms(P, q, heating, shape, friction)
+        offset = None
+        if self.offset_force > 0.0 and aux is not None and VOLUME_OFFSET in aux:
+            offset = offset_forces(geo, P, aux[VOLUME_OFFSET], self.offset_force)
+            F = F + offset
+        return F, ForceTerms(P, q, heating, shape, friction, offset)
 
     def internal_energy_rate(self, geo, terms, v):
         """m_i du_i/dt = -1/(D+1) sum_{m∋i} (P_i + q_m) dV_m/dt, evaluated with velocities v."""
@@ -300,6 +308,8 @@ class DTFEScheme(HydroScheme):
         out = -(P * A + Q) / (geo.tess.dim + 1)
         if terms.friction is not None:
             out = out + residual_heating(geo.faces, terms.friction, v)
+        if terms.offset is not None:
+            out = out + offset_heating(geo, terms.offset, v, P)
         return out if geo.faces is None else self.noise.energy_rate(geo.faces, terms, v, out)
 
     def conductances(self, geo):

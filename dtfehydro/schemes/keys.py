@@ -53,6 +53,9 @@ FLIP_REMAP_KEYS = {
     "flip_relaxation": Key(float, 100.0, non_negative, doc="DTFE: absorb the jump of a particle's star volume at a "
                                                          "topology change in a volume offset that relaxes back "
                                                          "over this many l_i/c_i (0: off, the jump acts at once)"),
+    "offset_force": Key(float, 0.0, _fraction,
+                        doc="DTFE: let the pressure gradient act on the volume offsets of flip relaxation too "
+                            "(0 to 1; 1: a particle's acceleration is that of its effective volume; 0: off)"),
     "flip_relaxation_compression": Key(float, 0.0, non_negative,
                                        doc="DTFE: relax the volume offsets also at this multiple of the particle's "
                                            "compression rate max(0, -(div v)_i), so a shock releases what its "

@@ -152,7 +152,8 @@ def test_flip_remap_keeps_energy_and_pressure():
     assert abs(p_new[keep][0] / p_old[keep][0] - 1.0) < 1e-2
 
 
-@pytest.mark.parametrize("scheme", [DTFEScheme(5 / 3, flip_remap=1.0, **ALL_ON), VPHScheme(5 / 3, **ALL_ON)])
+@pytest.mark.parametrize("scheme", [DTFEScheme(5 / 3, flip_remap=1.0, offset_force=1.0, **ALL_ON),
+                                    VPHScheme(5 / 3, **ALL_ON)])
 def test_everything_on_conserves_energy_and_momentum(shocked_box_run, scheme):
     shocked_box_run(scheme, 1e-13)
 
@@ -256,6 +257,55 @@ def test_compression_relaxes_the_offsets_where_the_flow_converges():
                        rtol=5e-3)
     assert np.allclose(relaxed[2.0][expanding], relaxed[0.0][expanding], rtol=5e-3)
     assert np.median(relaxed[2.0][converging]) < np.median(relaxed[0.0][converging]) - 0.05
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_offset_force_gives_a_particle_the_pressure_force_of_its_effective_volume(dim):
+    """docs/noise.md §9: at the same pressures, a particle's acceleration times its density, -grad P, does not
+    depend on how its effective volume is split between the star W_i and the offset delta_i when
+    ``offset_force`` is 1 (without it, it is off by 1/(1 + eps_i)); the term keeps momentum exact, vanishes
+    under a uniform pressure, and its heating is Galilean invariant and gives back its work exactly."""
+    from dtfehydro.schemes.dtfe import VOLUME_OFFSET
+    from dtfehydro.schemes.offset_force import offset_heating
+
+    rng = np.random.default_rng(21)
+    k = 40 if dim == 2 else 12
+    grid = (np.stack(np.meshgrid(*[np.arange(k)] * dim, indexing="ij"), -1).reshape(-1, dim) + 0.5) / k
+    x = np.mod(grid + rng.uniform(-0.3, 0.3, grid.shape) / k, 1.0)
+    n = len(x)
+    m, v, box = np.full(n, 1.0 / n), np.zeros((n, dim)), np.ones(dim)
+    pressure = 1.0 + 0.2 * np.sin(2 * np.pi * x[:, 0])
+
+    def grad_p_estimate(alpha, eps):
+        scheme = DTFEScheme(5 / 3, offset_force=alpha, conduction=0.0, residual_viscosity=0.0)
+        geo = scheme.geometry(x, m, box)
+        aux = {name: np.full(n, value) for name, value in scheme.auxiliary_fields().items()}
+        aux[VOLUME_OFFSET] = eps * geo.W / (dim + 1)
+        scheme.update_auxiliary(geo, np.ones(n), v, aux, 0.0)  # applies the offsets to the densities
+        u = pressure / ((5 / 3 - 1.0) * geo.density)
+        F, terms = scheme.forces(geo, u, v, aux)
+        return F * (geo.density / m)[:, None], F, terms, geo, u, scheme, aux
+
+    eps = rng.uniform(-0.4, 0.4, n)
+    eps -= np.average(eps, weights=np.ones(n))  # any offsets; their sum is made zero by the scheme
+    ref = grad_p_estimate(0.0, np.zeros(n))[0]
+    scale = np.abs(ref).max()
+    with_term, F, terms, geo, u, _, _ = grad_p_estimate(1.0, eps)
+    without = grad_p_estimate(0.0, eps)[0]
+    err_with = np.abs(with_term - ref).max() / scale
+    err_without = np.abs(without - ref).max() / scale
+    assert err_with < 0.02 and err_without > 0.3  # measured 0.004 / 0.002 and 0.66 (2D / 3D); the rest of
+    # err_with is the momentum correction, a sum of noise over the box (~ eps / sqrt(N))
+    assert np.abs(F.sum(axis=0)).max() < 1e-13 * np.abs(F).sum()
+    # its work is given back exactly, and the booking does not change under a boost
+    w = rng.standard_normal((n, dim))
+    heat = offset_heating(geo, terms.offset, w, terms.pressure)
+    assert abs(heat.sum() + np.sum(terms.offset * w)) < 1e-13 * np.abs(terms.offset * w).sum()
+    boosted = offset_heating(geo, terms.offset, w + 3.0, terms.pressure)
+    assert np.allclose(boosted, heat, rtol=0, atol=1e-11 * np.abs(heat).max())
+    # uniform pressure: no force with the offsets and the term (the paper's zero-force property)
+    pressure[:] = 1.0
+    assert np.abs(grad_p_estimate(1.0, eps)[1]).max() < 1e-12 * scale * m[0]
 
 
 def test_time_step_of_effective_volumes_ignores_the_raw_stars():
