@@ -44,7 +44,7 @@ from .base import ForceTerms, HydroScheme
 from .conduction import face_conductances
 from .keys import FLIP_REMAP_KEYS, NOISE_KEYS, SHOCK_SWITCH_KEYS, TESSELLATION_KEYS
 from .noise import NoiseControl
-from .offset_force import offset_forces, offset_heating
+from .offset_force import compression_weights, offset_forces, offset_heating
 from .residual_viscosity import residual_forces, residual_heating
 
 #: Snapshot name of the volume offsets of ``flip_relaxation``.
@@ -295,7 +295,8 @@ class DTFEScheme(HydroScheme):
             F = F + Fr
         offset = None
         if self.offset_force > 0.0 and aux is not None and VOLUME_OFFSET in aux:
-            offset = offset_forces(geo, P, aux[VOLUME_OFFSET], self.offset_force)
+            weights = compression_weights(self.sound_speed(geo, u), geo.lengths, self.velocity_divergence(geo, v))
+            offset = offset_forces(geo, P, aux[VOLUME_OFFSET] * weights, self.offset_force)
             F = F + offset
         return F, ForceTerms(P, q, heating, shape, friction, offset)
 

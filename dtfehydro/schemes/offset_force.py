@@ -6,10 +6,12 @@ it is exactly F_i = -(W_i/(D+1)) grad P, so the particle's acceleration is -grad
 eps_i = (D+1) delta_i / W_i. The flips that made the offset gave that share of the pressure force to the
 neighbours whose stars took the volume. This term gives it back:
 
-    dF_i = alpha eps_i F^P_i - (m_i / M) sum_k alpha eps_k F^P_k,
+    dF_i = alpha w_i eps_i F^P_i - (m_i / M) sum_k alpha w_k eps_k F^P_k,
 
 with F^P the Eq. 9 pressure force (without the viscosity). For a linear field the first part is
--alpha delta_i grad P, so with alpha = 1 the acceleration is -grad P / rho_i of the effective volume. The
+-alpha w_i delta_i grad P, so with alpha = 1 the acceleration is -grad P / rho_i of the effective volume where
+w_i = 1. The weight w_i = c_i / (c_i + K l_i max(0, -(div v)_i)) fades the term in compressions, where the
+offsets hide real compressions (behind a shock) rather than flips of a shearing flow. The
 second part keeps the momentum exact; the sum is one of noise that vanishes for a uniform gradient, since
 sum_k delta_k = 0. The work of dF at the velocities of the energy equation is booked in place, relative to
 the mean velocity of the particle's star,
@@ -25,6 +27,10 @@ import numpy as np
 from numba import njit, prange
 
 from ..mesh.simplices import simplex_sums
+
+#: K of the compression weights c_i / (c_i + K l_i max(0, -(div v)_i)): in a compression the offsets hide real
+#: compressions (the close pairs behind a shock), so the term fades there (docs/noise.md §9, measured 3-30).
+COMPRESSION_CUT = 10.0
 
 
 @njit(cache=True, parallel=True)
@@ -46,6 +52,12 @@ def _star_mean_velocities(ptr, idx, simplices, volumes, v, W):
     return out
 
 
+def compression_weights(c, lengths, div):
+    """c_i / (c_i + K l_i max(0, -(div v)_i)), K = COMPRESSION_CUT: 1 where the particle is not compressed."""
+    comp = COMPRESSION_CUT * lengths * np.maximum(-div, 0.0)
+    return np.where(comp > 0.0, c / np.maximum(c + comp, 1e-300), 1.0)
+
+
 def offset_forces(geo, pressure, offsets, alpha):
     """dF (N, D): the pressure force on the volume offsets (module docstring), momentum kept exactly.
 
@@ -56,7 +68,7 @@ def offset_forces(geo, pressure, offsets, alpha):
     pressure : ndarray (N,)
         P_i.
     offsets : ndarray (N,)
-        The volume offsets delta_i.
+        The volume offsets delta_i, times their :func:`compression_weights`.
     alpha : float
         Strength (1: the whole offset volume feels the pressure gradient).
     """

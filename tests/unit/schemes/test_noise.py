@@ -263,10 +263,11 @@ def test_compression_relaxes_the_offsets_where_the_flow_converges():
 def test_offset_force_gives_a_particle_the_pressure_force_of_its_effective_volume(dim):
     """docs/noise.md §9: at the same pressures, a particle's acceleration times its density, -grad P, does not
     depend on how its effective volume is split between the star W_i and the offset delta_i when
-    ``offset_force`` is 1 (without it, it is off by 1/(1 + eps_i)); the term keeps momentum exact, vanishes
-    under a uniform pressure, and its heating is Galilean invariant and gives back its work exactly."""
+    ``offset_force`` is 1 (without it, it is off by 1/(1 + eps_i)); the term keeps momentum exact, fades in
+    compressions, vanishes under a uniform pressure, and its heating is Galilean invariant and gives back its
+    work exactly."""
     from dtfehydro.schemes.dtfe import VOLUME_OFFSET
-    from dtfehydro.schemes.offset_force import offset_heating
+    from dtfehydro.schemes.offset_force import COMPRESSION_CUT, compression_weights, offset_heating
 
     rng = np.random.default_rng(21)
     k = 40 if dim == 2 else 12
@@ -303,6 +304,10 @@ def test_offset_force_gives_a_particle_the_pressure_force_of_its_effective_volum
     assert abs(heat.sum() + np.sum(terms.offset * w)) < 1e-13 * np.abs(terms.offset * w).sum()
     boosted = offset_heating(geo, terms.offset, w + 3.0, terms.pressure)
     assert np.allclose(boosted, heat, rtol=0, atol=1e-11 * np.abs(heat).max())
+    # the term fades in compressions: w = c / (c + K l max(0, -div v)), 1 where nothing is compressed
+    w = compression_weights(np.ones(3), np.full(3, 0.1), np.array([1.0, 0.0, -1.0]))
+    assert np.allclose(w, [1.0, 1.0, 1.0 / (1.0 + 0.1 * COMPRESSION_CUT)], rtol=1e-15)
+    assert compression_weights(np.zeros(1), np.ones(1), np.zeros(1))[0] == 1.0  # cold and at rest: no 0/0
     # uniform pressure: no force with the offsets and the term (the paper's zero-force property)
     pressure[:] = 1.0
     assert np.abs(grad_p_estimate(1.0, eps)[1]).max() < 1e-12 * scale * m[0]
