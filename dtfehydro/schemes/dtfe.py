@@ -283,7 +283,8 @@ class DTFEScheme(HydroScheme):
         simp = geo.tess.simplices
         P = self.pressure(geo, u)
         q = self.viscous_pressure(geo, u, v, self.noise.viscosity_factors(aux, len(u)) if self.noise.shock else None)
-        PT = simplex_sums(P, simp) + (d + 1) * q
+        P_sum = simplex_sums(P, simp)
+        PT = P_sum + (d + 1) * q
         F = geo.tess.star_sum_vectors(PT / (d + 1), geo.gradients)
         extra_F, heating, shape = self.noise.terms(geo, geo.faces, u, P, v, aux) if self.noise.needs_faces \
             else (None, None, None)
@@ -296,7 +297,7 @@ class DTFEScheme(HydroScheme):
         offset = None
         if self.offset_force > 0.0 and aux is not None and VOLUME_OFFSET in aux:
             weights = compression_weights(self.sound_speed(geo, u), geo.lengths, self.velocity_divergence(geo, v))
-            offset = offset_forces(geo, P, aux[VOLUME_OFFSET] * weights, self.offset_force)
+            offset = offset_forces(geo, P_sum, aux[VOLUME_OFFSET] * weights, self.offset_force)
             F = F + offset
         return F, ForceTerms(P, q, heating, shape, friction, offset)
 

@@ -19,14 +19,13 @@ the mean velocity of the particle's star,
     m_i du_i/dt -= dF_i . (v_i - vbar_i),   vbar_i = sum_{m∋i} V_m <v>_m / W_i,
 
 and what that leaves, R = sum_i dF_i . vbar_i, is shared over the particles in proportion to m_i u_i. So the
-total energy is exact and the term is Galilean invariant (dF does not depend on v, and R does not change
-under a boost because sum_i dF_i = 0). It vanishes under a uniform pressure (F^P = 0, so the paper's
+total energy is exact and the term is Galilean invariant (dF depends on v only through div v, and R does not
+change under a boost because sum_i dF_i = 0). It vanishes under a uniform pressure (F^P = 0, so the paper's
 zero-force property holds with it) and in 1D (no flips, no offsets).
 """
 import numpy as np
 from numba import njit, prange
 
-from ..mesh.simplices import simplex_sums
 
 #: K of the compression weights c_i / (c_i + K l_i max(0, -(div v)_i)): in a compression the offsets hide real
 #: compressions (the close pairs behind a shock), so the term fades there (docs/noise.md §9, measured 3-30).
@@ -55,25 +54,25 @@ def _star_mean_velocities(ptr, idx, simplices, volumes, v, W):
 def compression_weights(c, lengths, div):
     """c_i / (c_i + K l_i max(0, -(div v)_i)), K = COMPRESSION_CUT: 1 where the particle is not compressed."""
     comp = COMPRESSION_CUT * lengths * np.maximum(-div, 0.0)
-    return np.where(comp > 0.0, c / np.maximum(c + comp, 1e-300), 1.0)
+    return np.divide(c, c + comp, out=np.ones_like(c), where=comp > 0.0)
 
 
-def offset_forces(geo, pressure, offsets, alpha):
+def offset_forces(geo, pressure_sums, offsets, alpha):
     """dF (N, D): the pressure force on the volume offsets (module docstring), momentum kept exactly.
 
     Parameters
     ----------
     geo : DTFEGeometry
         Tessellation, simplex-volume gradients, star volumes W_i and masses of the step.
-    pressure : ndarray (N,)
-        P_i.
+    pressure_sums : ndarray (M,)
+        sum of P_k over the vertices of each simplex (what the Eq. 9 force of :meth:`DTFEScheme.forces` uses).
     offsets : ndarray (N,)
         The volume offsets delta_i, times their :func:`compression_weights`.
     alpha : float
         Strength (1: the whole offset volume feels the pressure gradient).
     """
     d = geo.tess.dim
-    fp = geo.tess.star_sum_vectors(simplex_sums(pressure, geo.tess.simplices) / (d + 1), geo.gradients)
+    fp = geo.tess.star_sum_vectors(pressure_sums / (d + 1), geo.gradients)
     dF = (alpha * (d + 1) * offsets / geo.W)[:, None] * fp
     mass = geo.total(geo.mass)
     net = [geo.total(dF[:, c]) for c in range(d)]
