@@ -616,6 +616,9 @@ def main(argv=None):
     log.propagate = False
     try:
         return args.func(args)
+    except BrokenPipeError:  # the output went to a reader that closed early (| head): stop quietly
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1
     except (ValueError, OSError) as exc:
         text = str(exc).strip() or exc.__class__.__name__
         for line in text.splitlines():

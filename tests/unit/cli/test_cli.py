@@ -183,3 +183,13 @@ def test_phase_and_equilibrium_use_the_run_cooling_model(tmp_path):
     (tmp_path / "used_parameters.yml").write_text(open("configs/ism_two_phase.yaml").read())
     assert _run_config_near(str(tmp_path / "snapshot_0000.hdf5")) == str(tmp_path / "used_parameters.yml")
     assert _run_config_near("/nonexistent/snapshot_0000.hdf5") is None
+
+
+def test_output_to_a_closed_pipe_stops_quietly(tmp_path):
+    """`dtfehydro ... | head -1`: when the reader closes the pipe, the command stops with exit code 1 and
+    prints nothing to stderr (no "Broken pipe" error, no traceback)."""
+    proc = subprocess.Popen([sys.executable, "-m", "dtfehydro.cli", "thermo", "equilibrium", "--json",
+                             "--out", str(tmp_path / "eq.png")], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc.stdout.close()  # before the process has started writing
+    err = proc.stderr.read().decode()
+    assert proc.wait() == 1 and err == "", err
