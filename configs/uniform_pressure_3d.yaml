@@ -16,6 +16,11 @@ Hydro:
   adiabatic_index: 1.6666666666666667
   viscosity_C1: 0.25
   viscosity_C2: 1.0
+  # the paper's scheme: conduction smooths u (so P) and the flip offsets relax to the Voronoi cells, and
+  # either would move the particles of this uniform-P state on its own
+  flip_relaxation: 0.0
+  conduction: 0.0
+  residual_viscosity: 0.0
 
 InitialConditions:
   generator: uniform

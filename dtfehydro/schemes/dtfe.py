@@ -23,11 +23,14 @@ It vanishes for uniform expansion (div > 0) and rigid motion (dV_m/dt = 0), and 
 Noise control (docs/noise.md), each behind its own ``Hydro`` key: the shock switch multiplies q_m by the
 mean switch of the simplex's vertices; conduction and the centroidal regularisation work on the Voronoi
 faces of the same tessellation; where a re-triangulation changes a particle's star volume W_i,
-``flip_relaxation`` absorbs the jump in a relaxing volume offset and ``flip_remap`` keeps (a fraction of)
-its pressure (:meth:`DTFEScheme.topology_changed`); ``residual_viscosity`` is a friction across the faces on
-the part of the velocity field that is not linear (:mod:`~dtfehydro.schemes.residual_viscosity`). The
-defaults, flip relaxation, conduction and the residual viscosity, were chosen from the measurements of
-docs/noise.md §0 and §7; all three off give the paper's scheme.
+``flip_relaxation`` absorbs the jump in a volume offset that relaxes towards the Voronoi cell
+(``flip_relaxation_target``), ``offset_force`` lets the pressure gradient act on the offset
+(:mod:`~dtfehydro.schemes.offset_force`), and ``flip_remap`` keeps (a fraction of) its pressure
+(:meth:`DTFEScheme.topology_changed`); ``residual_viscosity`` is a friction across the faces on the part of
+the velocity field that is not linear (:mod:`~dtfehydro.schemes.residual_viscosity`). The defaults (flip
+relaxation with the offset force, conduction and the residual viscosity) were chosen from the measurements
+of docs/noise.md §0, §7, §9 and §10; flip relaxation, conduction and the residual viscosity off give the
+paper's scheme.
 """
 from dataclasses import dataclass
 
@@ -119,6 +122,9 @@ class DTFEScheme(HydroScheme):
         Relaxation time of the volume offsets in units of l_i/c_i (0: off; :meth:`topology_changed`).
     flip_relaxation_compression : float
         Further relaxation rate of the offsets, in units of the compression rate max(0, -(div v)_i) (0: off).
+    flip_relaxation_target : str
+        What the effective volume relaxes to: ``"star"``, W_i/(D+1) (the offsets relax to 0), or ``"voronoi"``,
+        the Voronoi cell volume V_i (the offsets relax to V_i - W_i/(D+1); :meth:`update_auxiliary`).
     offset_force : float
         Strength of the pressure force on the volume offsets (0: off; :mod:`~dtfehydro.schemes.offset_force`).
     residual_viscosity : float
@@ -143,8 +149,9 @@ class DTFEScheme(HydroScheme):
 
     def __init__(self, gamma, viscosity_C1=0.25, viscosity_C2=1.0, tessellation="auto", retriangulation="kinetic",
                  viscosity_switch=None, viscosity_switch_min=0.05, viscosity_switch_decay=0.1, conduction=0.5,
-                 conduction_switch=True, regularisation=0.0, flip_remap=0.0, flip_relaxation=100.0,
-                 flip_relaxation_compression=0.0, offset_force=0.0, residual_viscosity=0.02):
+                 conduction_switch=True, regularisation=0.0, flip_remap=0.0, flip_relaxation=300.0,
+                 flip_relaxation_compression=0.0, flip_relaxation_target="voronoi", offset_force=1.0,
+                 residual_viscosity=0.02):
         super().__init__(gamma)
         self.C1 = float(viscosity_C1)
         self.C2 = float(viscosity_C2)
@@ -154,6 +161,7 @@ class DTFEScheme(HydroScheme):
         self.flip_remap = float(flip_remap)
         self.flip_relaxation = float(flip_relaxation)
         self.flip_relaxation_compression = float(flip_relaxation_compression)
+        self.voronoi_target = flip_relaxation > 0.0 and flip_relaxation_target == "voronoi"
         self.offset_force = float(offset_force)
         self.residual_viscosity = float(residual_viscosity)
 
@@ -170,7 +178,7 @@ class DTFEScheme(HydroScheme):
         run gives the certified simplices around its particles, in the serial canonical order)."""
         vol, grad = volume_gradients(tess.vertex_coordinates(x))
         W = contiguous_volumes(tess, x, volumes=vol)
-        need = self.noise.needs_faces or self.residual_viscosity > 0.0
+        need = self.noise.needs_faces or self.residual_viscosity > 0.0 or self.voronoi_target
         faces = VoronoiFaces.of(tess, x, moments=self.noise.kappa > 0.0) if need else None
         return DTFEGeometry(tess, vol, grad, W, (tess.dim + 1) * m / W, faces, m, x)
 
@@ -191,8 +199,9 @@ class DTFEScheme(HydroScheme):
         return {**self.noise.fields(), **({VOLUME_OFFSET: 0.0} if self.flip_relaxation > 0.0 else {})}
 
     def update_auxiliary(self, geo, u, v, aux, dt_previous):
-        """Evolve the switches and relax the volume offsets at the start of a step: at the rate c_i/(tau l_i),
-        plus k max(0, -(div v)_i) with ``flip_relaxation_compression`` k (docs/noise.md §4)."""
+        """Evolve the switches and relax the volume offsets at the start of a step, towards
+        :meth:`offset_target`, at the rate c_i/(tau l_i) plus k max(0, -(div v)_i) with
+        ``flip_relaxation_compression`` k (docs/noise.md §4, §10)."""
         if self.flip_relaxation > 0.0:  # a geometry built from the positions alone (a restart) takes the offsets
             self._offset_density(geo, aux)  # first, so the lengths are the same as in an uninterrupted run
         c = self.sound_speed(geo, u)
@@ -201,10 +210,19 @@ class DTFEScheme(HydroScheme):
         if self.flip_relaxation > 0.0:
             delta = aux[VOLUME_OFFSET]
             rate = c / (self.flip_relaxation * geo.lengths) + self.flip_relaxation_compression * np.maximum(-div, 0.0)
-            change = delta * np.expm1(-dt_previous * rate)
+            change = (delta - self.offset_target(geo)) * np.expm1(-dt_previous * rate)
             # the offsets sum to zero; what the unequal rates leave over is shared in proportion to W_i
             aux[VOLUME_OFFSET] = delta + change - geo.W * (geo.total(change) / geo.total(geo.W))
             self._offset_density(geo, aux)
+
+    def offset_target(self, geo):
+        """The offsets the relaxation tends to: 0 (the effective volume W_i/(D+1) + delta_i relaxes to the star
+        share W_i/(D+1), which jumps at every flip), or with ``flip_relaxation_target: voronoi`` V_i - W_i/(D+1),
+        V_i the Voronoi cell volume, continuous in the positions, so what relaxes is continuous too and no
+        flip jump is ever released (docs/noise.md §10). Both sum to zero: sum_i V_i = sum_i W_i/(D+1) = V."""
+        if not self.voronoi_target:
+            return 0.0
+        return geo.faces.volumes - geo.W / (geo.tess.dim + 1)
 
     def _offset_density(self, geo, aux):
         """rho_i = (D+1) m_i / (W_i + (D+1) delta_i): the density with the particle's volume offset, the offset

@@ -50,10 +50,14 @@ FLIP_REMAP_KEYS = {
     "flip_remap": Key(float, 0.0, _fraction, doc="DTFE: where a re-triangulation changes a particle's star volume, "
                                                  "keep this fraction (0..1) of its pressure instead of its u "
                                                  "(energy conserved; 0: off)"),
-    "flip_relaxation": Key(float, 100.0, non_negative, doc="DTFE: absorb the jump of a particle's star volume at a "
+    "flip_relaxation": Key(float, 300.0, non_negative, doc="DTFE: absorb the jump of a particle's star volume at a "
                                                          "topology change in a volume offset that relaxes back "
                                                          "over this many l_i/c_i (0: off, the jump acts at once)"),
-    "offset_force": Key(float, 0.0, _fraction,
+    "flip_relaxation_target": Key(str, "voronoi", choices=("star", "voronoi"),
+                                  doc="DTFE: the volume a particle's effective volume relaxes to: its share "
+                                      "W_i/(D+1) of the Delaunay star (star), which jumps at flips, or its "
+                                      "Voronoi cell, which does not (voronoi)"),
+    "offset_force": Key(float, 1.0, _fraction,
                         doc="DTFE: let the pressure gradient act on the volume offsets of flip relaxation too "
                             "(0 to 1; 1: a particle's acceleration is that of its effective volume; 0: off)"),
     "flip_relaxation_compression": Key(float, 0.0, non_negative,

@@ -185,7 +185,7 @@ def test_flip_relaxation_keeps_the_density_continuous_and_the_volume_exact():
     st = State(rng.random((n, d)), 0.5 * rng.standard_normal((n, d)), np.full(n, 1.0 / n),
                rng.uniform(0.5, 2.0, n), np.arange(n, dtype=np.uint64), np.ones(d))
     scheme = DTFEScheme(5 / 3)
-    assert scheme.flip_relaxation == 100.0 and "VolumeOffset" not in DTFEScheme(5 / 3, flip_relaxation=0.0).auxiliary_fields()
+    assert scheme.flip_relaxation == 300.0 and "VolumeOffset" not in DTFEScheme(5 / 3, flip_relaxation=0.0).auxiliary_fields()
     integ = Integrator(scheme, cfl=0.3)
     c0 = conserved(st)
     for _ in range(10):
@@ -240,7 +240,7 @@ def test_compression_relaxes_the_offsets_where_the_flow_converges():
     v[:, 0] = 0.3 * np.sin(2 * np.pi * x[:, 0])  # converging around x = 0.5, expanding around x = 0
     relaxed = {}
     for kc in (0.0, 2.0):
-        scheme = DTFEScheme(5 / 3, flip_relaxation_compression=kc)
+        scheme = DTFEScheme(5 / 3, flip_relaxation_compression=kc, flip_relaxation_target="star")
         geo = scheme.geometry(x, m, np.ones(d))
         aux = {name: np.full(n, value) for name, value in scheme.auxiliary_fields().items()}
         offsets = 0.1 * geo.W / (d + 1) * rng.choice([-1.0, 1.0], n)
@@ -257,6 +257,44 @@ def test_compression_relaxes_the_offsets_where_the_flow_converges():
                        rtol=5e-3)
     assert np.allclose(relaxed[2.0][expanding], relaxed[0.0][expanding], rtol=5e-3)
     assert np.median(relaxed[2.0][converging]) < np.median(relaxed[0.0][converging]) - 0.05
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_voronoi_target_relaxes_the_effective_volumes_to_the_voronoi_cells(dim):
+    """docs/noise.md §10: with ``flip_relaxation_target: voronoi`` the offsets relax to V_i - W_i/(D+1), so over
+    many relaxation times the densities become the Voronoi densities m_i/V_i (with the star target the DTFE
+    densities (D+1) m_i/W_i); one step moves the offsets towards the target by the relaxation factor, and
+    sum_i delta_i stays zero, so sum_i m_i/rho_i is the box volume."""
+    from dtfehydro.schemes.dtfe import VOLUME_OFFSET
+
+    rng = np.random.default_rng(8)
+    k = 24 if dim == 2 else 8
+    grid = (np.stack(np.meshgrid(*[np.arange(k)] * dim, indexing="ij"), -1).reshape(-1, dim) + 0.5) / k
+    x = np.mod(grid + rng.uniform(-0.35, 0.35, grid.shape) / k, 1.0)
+    n = len(x)
+    m, u, v = np.full(n, 1.0 / n), np.ones(n), np.zeros((n, dim))
+    densities = {}
+    for target in ("star", "voronoi"):
+        scheme = DTFEScheme(5 / 3, flip_relaxation_target=target)
+        geo = scheme.geometry(x, m, np.ones(dim))
+        W, V = geo.W.copy(), geo.faces.volumes
+        aux = {name: np.full(n, value) for name, value in scheme.auxiliary_fields().items()}
+        offsets = 0.2 * W / (dim + 1) * rng.uniform(-1.0, 1.0, n)
+        aux[VOLUME_OFFSET] = start = offsets - W * offsets.sum() / W.sum()
+        goal = V - W / (dim + 1) if target == "voronoi" else np.zeros(n)
+        scheme._offset_density(geo, aux)
+        rate = scheme.sound_speed(geo, u) / (scheme.flip_relaxation * geo.lengths)
+        scheme.update_auxiliary(geo, u, v, aux, 1.0)
+        moved = (start - goal) * np.expm1(-rate)
+        assert np.allclose(aux[VOLUME_OFFSET], start + moved - W * moved.sum() / W.sum(), rtol=1e-12, atol=0)
+        for _ in range(40):  # dt = 100: at least 100 relaxation times
+            scheme.update_auxiliary(geo, u, v, aux, 100.0)
+        assert abs(aux[VOLUME_OFFSET].sum()) < 1e-14 * W.sum()
+        assert np.sum(m / geo.density) == pytest.approx(1.0, rel=1e-13)
+        densities[target] = geo.density
+    assert np.allclose(densities["star"], (dim + 1) * m / W, rtol=1e-12)
+    assert np.allclose(densities["voronoi"], m / V, rtol=1e-12)
+    assert np.std(m / V - (dim + 1) * m / W) > 0.02 * np.mean(m / V)  # the two really differ here
 
 
 @pytest.mark.parametrize("dim", [2, 3])
