@@ -58,9 +58,19 @@ def test_gresho_2d_dtfe_beats_sph(tmp_path):
     assert moving["l1_vphi"] == pytest.approx(dtfe["l1_vphi"], rel=1e-9)
 
 
-def test_residual_viscosity_removes_gresho_noise(tmp_path):
-    """docs/noise.md §7-8: at N_1D = 64, t = 1, the default L1(v_phi) is 0.0105-0.0111 (three time steps), without
-    the residual viscosity 0.0150; the run-to-run scatter of such runs is ~5 %, so the bound is 0.85x."""
-    default = _gresho(tmp_path, "dtfe", n=64)
-    without = _gresho(tmp_path, "dtfe", n=64, extra=["Hydro:residual_viscosity:0"])
-    assert default["l1_vphi"] < 0.85 * without["l1_vphi"]
+def _quiet(tmp_path, extra=()):
+    run_dir = tmp_path / f"quiet_{len(extra)}"
+    overrides = ["Restarts:enable:false", "InitialConditions:parameters:n:8000",
+                 f"InitialConditions:parameters:glass_file:{tmp_path / 'glass_3d_8000.hdf5'}", *extra]
+    Simulation(load_config("configs/quiet_glass_3d.yaml", overrides), output_dir=str(run_dir), progress=False).run()
+    return compare_exact([str(run_dir)])["runs"][0]
+
+
+def test_residual_viscosity_damps_the_velocity_noise_of_a_glass(tmp_path):
+    """docs/noise.md §7, §10: an 8,000-particle glass at uniform u, t = 2: the default rms Mach number ends at
+    7.5e-4, without the residual viscosity at 1.44e-3 (in the Gresho vortex, where it once removed most of the
+    error, the Voronoi target of §10 left it little noise to remove), so the bound is 0.7x."""
+    default = _quiet(tmp_path)
+    without = _quiet(tmp_path, ["Hydro:residual_viscosity:0"])
+    assert default["rms_mach"][-1] < 0.7 * without["rms_mach"][-1]
+    assert default["density_scatter"][-1] < default["density_scatter"][0]
