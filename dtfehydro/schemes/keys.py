@@ -51,7 +51,7 @@ FLIP_REMAP_KEYS = {
                                                  "keep this fraction (0..1) of its pressure instead of its u "
                                                  "(energy conserved; 0: off)"),
     "flip_relaxation": Key(float, 300.0, non_negative, doc="DTFE: absorb the jump of a particle's star volume at a "
-                                                         "topology change in a volume offset that relaxes back "
+                                                         "topology change in a volume offset that relaxes "
                                                          "over this many l_i/c_i (0: off, the jump acts at once)"),
     "flip_relaxation_target": Key(str, "voronoi", choices=("star", "voronoi"),
                                   doc="DTFE: the volume a particle's effective volume relaxes to: its share "
