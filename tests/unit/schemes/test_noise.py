@@ -68,6 +68,12 @@ def test_conduction_conserves_energy_and_cools_a_hot_particle():
     assert np.abs(conduction_rate(faces, rho, P, np.ones(n), np.ones(n), w)).max() == 0.0
 
 
+def _jittered_lattice(rng, k, dim, jitter=0.3):
+    """A periodic k^dim lattice in the unit box, each point moved by up to jitter spacings per axis."""
+    grid = (np.stack(np.meshgrid(*[np.arange(k)] * dim, indexing="ij"), -1).reshape(-1, dim) + 0.5) / k
+    return np.mod(grid + rng.uniform(-jitter, jitter, grid.shape) / k, 1.0)
+
+
 def _residual_setup(dim, seed):
     rng = np.random.default_rng(seed)
     n = 3000
@@ -232,8 +238,7 @@ def test_compression_relaxes_the_offsets_where_the_flow_converges():
 
     rng = np.random.default_rng(5)
     k, d = 11, 3
-    grid = (np.stack(np.meshgrid(*[np.arange(k)] * d, indexing="ij"), -1).reshape(-1, d) + 0.5) / k
-    x = np.mod(grid + rng.uniform(-0.3, 0.3, grid.shape) / k, 1.0)
+    x = _jittered_lattice(rng, k, d)
     n = len(x)
     m, u = np.full(n, 1.0 / n), np.ones(n)
     v = np.zeros((n, d))
@@ -269,8 +274,7 @@ def test_voronoi_target_relaxes_the_effective_volumes_to_the_voronoi_cells(dim):
 
     rng = np.random.default_rng(8)
     k = 24 if dim == 2 else 8
-    grid = (np.stack(np.meshgrid(*[np.arange(k)] * dim, indexing="ij"), -1).reshape(-1, dim) + 0.5) / k
-    x = np.mod(grid + rng.uniform(-0.35, 0.35, grid.shape) / k, 1.0)
+    x = _jittered_lattice(rng, k, dim, 0.35)
     n = len(x)
     m, u, v = np.full(n, 1.0 / n), np.ones(n), np.zeros((n, dim))
     densities = {}
@@ -309,8 +313,7 @@ def test_offset_force_gives_a_particle_the_pressure_force_of_its_effective_volum
 
     rng = np.random.default_rng(21)
     k = 40 if dim == 2 else 12
-    grid = (np.stack(np.meshgrid(*[np.arange(k)] * dim, indexing="ij"), -1).reshape(-1, dim) + 0.5) / k
-    x = np.mod(grid + rng.uniform(-0.3, 0.3, grid.shape) / k, 1.0)
+    x = _jittered_lattice(rng, k, dim)
     n = len(x)
     m, v, box = np.full(n, 1.0 / n), np.zeros((n, dim)), np.ones(dim)
     pressure = 1.0 + 0.2 * np.sin(2 * np.pi * x[:, 0])
@@ -359,8 +362,7 @@ def test_time_step_of_effective_volumes_ignores_the_raw_stars():
 
     rng = np.random.default_rng(12)
     k, d = 11, 3
-    grid = (np.stack(np.meshgrid(*[np.arange(k)] * d, indexing="ij"), -1).reshape(-1, d) + 0.5) / k
-    x = np.mod(grid + rng.uniform(-0.3, 0.3, grid.shape) / k, 1.0)  # a jittered lattice: offsets within bounds
+    x = _jittered_lattice(rng, k, d)  # offsets stay within their bounds
     n = len(x)
     m, u, v = np.full(n, 1.0 / n), np.ones(n), np.zeros((n, d))
     scheme = DTFEScheme(5 / 3)
