@@ -5,6 +5,8 @@ offending particle indices, so the command line can report it and exit with code
 """
 import numpy as np
 
+from .mesh.morton import curve_keys
+
 _SHOW = 5
 
 
@@ -53,13 +55,25 @@ def check_positions(positions, box=None, ids=None):
 
 
 def check_duplicates(x, ids=None):
-    """Raise if two particles share a position (they would give a degenerate tessellation)."""
-    order = np.lexsort(x.T[::-1])
-    xs = x[order]
-    same = np.all(xs[1:] == xs[:-1], axis=1)
+    """Raise if two particles share a position (they would give a degenerate tessellation).
+
+    Coincident particles share a Z-order key (:func:`~dtfehydro.mesh.morton.curve_keys`), so only the
+    particles whose key occurs more than once are compared coordinate by coordinate. Named: all but the
+    lowest index of each coincident group."""
+    if len(x) < 2:
+        return
+    key = curve_keys(x)
+    order = np.argsort(key, kind="stable")
+    tie = key[order[1:]] == key[order[:-1]]
+    if not tie.any():
+        return
+    cand = np.unique(np.concatenate([order[1:][tie], order[:-1][tie]]))
+    sub = x[cand]
+    lex = np.lexsort(sub.T[::-1])
+    same = np.all(sub[lex[1:]] == sub[lex[:-1]], axis=1)
     if same.any():
         dup = np.zeros(len(x), dtype=bool)
-        dup[order[1:][same]] = True
+        dup[cand[lex[1:][same]]] = True
         raise ValueError(f"duplicate positions: {_first(dup, ids)} coincide with another particle")
 
 

@@ -4,7 +4,7 @@ or a smooth velocity field, numbered along a Morton curve as a run numbers gener
 import numpy as np
 
 from ..integrator import State
-from ..mesh.bowyer_watson import morton_order
+from ..mesh.morton import morton_order
 from ..schemes.eos import IdealGas
 from ..units import GAMMA_ATOMIC
 

@@ -20,7 +20,9 @@ every simplex whose circumsphere is small compared with the set (all that the pe
 from fractions import Fraction
 
 import numpy as np
-from numba import njit, objmode, prange
+from numba import njit, objmode
+
+from .morton import morton_order
 
 _EPS = np.finfo(np.float64).eps / 2.0  # Shewchuk's epsilon (half an ulp of 1)
 _O2_BOUND = (3.0 + 16.0 * _EPS) * _EPS
@@ -199,30 +201,6 @@ def _orient(p, verts, t, j, e):
 
 
 # ----------------------------------------------------------------------------------------- the algorithm
-
-def morton_order(points):
-    """Order of points along a Z-order curve: spatially coherent insertion (and faster Qhull builds)."""
-    lo = points.min(axis=0)
-    span = max(float(np.ptp(points, axis=0).max()), 1e-300)
-    bits = 21 if points.shape[1] == 3 else 31
-    q = ((points - lo) / span * (2**bits - 1)).astype(np.uint64)
-    return np.argsort(_morton_keys(q, bits), kind="stable")
-
-
-@njit(cache=True, parallel=True)
-def _morton_keys(q, bits):
-    """The bits of the integer coordinates q (N, D) interleaved, highest bit and first axis first."""
-    n, d = q.shape
-    key = np.zeros(n, dtype=np.uint64)
-    one = np.uint64(1)
-    for i in prange(n):
-        kv = np.uint64(0)
-        for b in range(bits - 1, -1, -1):
-            for c in range(d):
-                kv = (kv << one) | ((q[i, c] >> np.uint64(b)) & one)
-        key[i] = kv
-    return key
-
 
 # The triangulation under construction lives in flat arrays that the insertion loop indexes but never
 # replaces, so numba keeps no reference counts on them inside the loop (when they travelled in tuples and
