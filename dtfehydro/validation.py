@@ -5,7 +5,7 @@ offending particle indices, so the command line can report it and exit with code
 """
 import numpy as np
 
-from .mesh.morton import curve_keys
+from .morton import curve_keys
 
 _SHOW = 5
 
@@ -57,7 +57,7 @@ def check_positions(positions, box=None, ids=None):
 def check_duplicates(x, ids=None):
     """Raise if two particles share a position (they would give a degenerate tessellation).
 
-    Coincident particles share a Z-order key (:func:`~dtfehydro.mesh.morton.curve_keys`), so only the
+    Coincident particles share a Z-order key (:func:`~dtfehydro.morton.curve_keys`), so only the
     particles whose key occurs more than once are compared coordinate by coordinate. Named: all but the
     lowest index of each coincident group."""
     if len(x) < 2:

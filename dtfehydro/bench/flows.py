@@ -4,7 +4,7 @@ or a smooth velocity field, numbered along a Morton curve as a run numbers gener
 import numpy as np
 
 from ..integrator import State
-from ..mesh.morton import morton_order
+from ..morton import morton_order
 from ..schemes.eos import IdealGas
 from ..units import GAMMA_ATOMIC
 

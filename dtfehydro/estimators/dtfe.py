@@ -10,7 +10,7 @@
 import numpy as np
 from scipy.spatial import cKDTree
 
-from ..mesh.morton import morton_order
+from ..morton import morton_order
 from ..mesh.simplices import locate_points
 from ..mesh.tessellation import delaunay
 from ..validation import check_field, check_particles

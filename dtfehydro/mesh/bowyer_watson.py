@@ -22,7 +22,7 @@ from fractions import Fraction
 import numpy as np
 from numba import njit, objmode
 
-from .morton import morton_order
+from ..morton import morton_order
 
 _EPS = np.finfo(np.float64).eps / 2.0  # Shewchuk's epsilon (half an ulp of 1)
 _O2_BOUND = (3.0 + 16.0 * _EPS) * _EPS

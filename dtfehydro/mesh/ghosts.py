@@ -6,7 +6,7 @@ perturbation of :data:`PERTURBATION` mean spacings, the same for every image of 
 """
 import numpy as np
 
-from .morton import morton_order
+from ..morton import morton_order
 
 #: Size of the connectivity perturbation in mean interparticle spacings.
 PERTURBATION = 1e-8

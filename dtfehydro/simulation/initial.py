@@ -9,7 +9,7 @@ from ..config import apply_overrides, resolve
 from ..ics.generators import GENERATORS
 from ..integrator import State
 from ..io.snapshot import read_snapshot
-from ..mesh.morton import morton_order
+from ..morton import morton_order
 from ..validation import check_field, check_particles
 
 

@@ -7,7 +7,8 @@ PACKAGE = pathlib.Path(__file__).resolve().parents[2] / "dtfehydro"
 
 #: Top-level modules and packages of dtfehydro by layer, lowest first.
 LAYERS = [
-    {"units", "validation", "periodic", "timing", "version"},
+    {"units", "morton", "periodic", "timing", "version"},
+    {"validation"},
     {"parameters"},
     {"mesh", "io"},
     {"estimators"},

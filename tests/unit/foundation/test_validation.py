@@ -3,7 +3,7 @@ fooled by particles that share a Z-order key without coinciding."""
 import numpy as np
 import pytest
 
-from dtfehydro.mesh.morton import curve_keys
+from dtfehydro.morton import curve_keys
 from dtfehydro.validation import check_duplicates
 
 

@@ -4,7 +4,7 @@ import yaml
 
 from dtfehydro.config import resolve
 from dtfehydro.ics.generators import GENERATORS
-from dtfehydro.mesh.morton import morton_order
+from dtfehydro.morton import morton_order
 from dtfehydro.simulation.initial import initial_snapshot
 
 CONFIG = """
