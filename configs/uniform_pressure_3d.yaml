@@ -21,6 +21,7 @@ Hydro:
   flip_relaxation: 0.0
   conduction: 0.0
   residual_viscosity: 0.0
+  balsara_switch: false
 
 InitialConditions:
   generator: uniform

@@ -37,7 +37,8 @@ _N = {1: 64, 2: 300, 3: 600}  # particles per workload: enough for flips, ghosts
 
 
 #: Hydro options that switch on kernels of their own (the default noise control, the paper's scheme, the rest).
-_DTFE_OPTIONS = ({}, {"flip_relaxation": 0.0, "conduction": 0.0, "residual_viscosity": 0.0},
+_DTFE_OPTIONS = ({},
+                 {"flip_relaxation": 0.0, "conduction": 0.0, "residual_viscosity": 0.0, "balsara_switch": False},
                  {"viscosity_switch": True, "regularisation": 0.1, "flip_remap": 1.0})
 
 

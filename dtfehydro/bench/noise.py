@@ -9,7 +9,7 @@ from .flows import random_flow
 from .kinetic import compile_kinetic
 
 #: The paper's DTFE scheme: every noise control off.
-PAPER = {"conduction": 0.0, "flip_relaxation": 0.0, "residual_viscosity": 0.0}
+PAPER = {"conduction": 0.0, "flip_relaxation": 0.0, "residual_viscosity": 0.0, "balsara_switch": False}
 
 #: The measured variants: (label, scheme, Hydro keys); the first is the reference of the relative costs.
 VARIANTS = (
@@ -20,8 +20,10 @@ VARIANTS = (
     ("+ flip remap 1", "dtfe", {**PAPER, "flip_remap": 1.0}),
     ("+ flip relaxation 300 (Voronoi target, offset force 1)", "dtfe", {**PAPER, "flip_relaxation": 300.0}),
     ("+ residual viscosity 0.02", "dtfe", {**PAPER, "residual_viscosity": 0.02}),
-    ("flip relaxation 300 (Voronoi target, offset force 1) + conduction 0.5", "dtfe", {"residual_viscosity": 0.0}),
-    ("DTFE default (the same + residual viscosity 0.02)", "dtfe", {}),
+    ("+ Balsara switch", "dtfe", {**PAPER, "balsara_switch": True}),
+    ("flip relaxation 300 (Voronoi target, offset force 1) + conduction 0.5", "dtfe",
+     {"residual_viscosity": 0.0, "balsara_switch": False}),
+    ("DTFE default (the same + residual viscosity 0.02 + Balsara switch)", "dtfe", {}),
     ("DTFE default + regularisation 0.1", "dtfe", {"regularisation": 0.1}),
     ("DTFE default without the offset force", "dtfe", {"offset_force": 0.0}),
     ("VPH, no switch, no conduction", "vph", {"viscosity_switch": False, "conduction": 0.0}),

@@ -26,7 +26,7 @@ def make_glass(n, dim=3, box=1.0, seed=0, target_scatter=0.01, max_steps=200, ka
     x = rng.random((n, dim)) * boxv
     m = np.full(n, float(np.prod(boxv)) / n)
     scheme = DTFEScheme(GAMMA_ATOMIC, viscosity_C1=0.0, viscosity_C2=0.0, conduction=0.0, flip_relaxation=0.0,
-                        residual_viscosity=0.0)
+                        residual_viscosity=0.0, balsara_switch=False)
     still = np.zeros((n, dim))
     history = []
     while True:

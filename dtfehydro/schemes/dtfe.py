@@ -45,10 +45,11 @@ from ..parallel.reductions import index_sum
 from ..parameters import Key, non_negative
 from .base import ForceTerms, HydroScheme
 from .conduction import face_conductances
-from .keys import FLIP_REMAP_KEYS, NOISE_KEYS, SHOCK_SWITCH_KEYS, TESSELLATION_KEYS
+from .keys import BALSARA_KEYS, FLIP_REMAP_KEYS, NOISE_KEYS, SHOCK_SWITCH_KEYS, TESSELLATION_KEYS
 from .noise import NoiseControl
 from .offset_force import compression_weights, offset_forces, offset_heating
-from .residual_viscosity import residual_forces, residual_heating
+from .residual_viscosity import particle_gradients, residual_forces, residual_heating
+from .switches import balsara_factors
 
 #: Snapshot name of the volume offsets of ``flip_relaxation``.
 VOLUME_OFFSET = "VolumeOffset"
@@ -129,6 +130,8 @@ class DTFEScheme(HydroScheme):
         Strength of the pressure force on the volume offsets (0: off; :mod:`~dtfehydro.schemes.offset_force`).
     residual_viscosity : float
         Strength alpha of the friction on the non-linear part of the velocity field (0: off).
+    balsara_switch : bool
+        Multiply q_m by the mean Balsara factor of its vertices (:meth:`balsara_factors`).
     """
 
     name = "dtfe"
@@ -140,7 +143,7 @@ class DTFEScheme(HydroScheme):
                                   doc="DTFE: friction alpha (0 to 0.5) across the Voronoi faces on the part of the "
                                       "velocity differences that the particles' linear velocity gradients do not "
                                       "explain (0: off)"),
-        **SHOCK_SWITCH_KEYS, **NOISE_KEYS, **FLIP_REMAP_KEYS,
+        **SHOCK_SWITCH_KEYS, **BALSARA_KEYS, **NOISE_KEYS, **FLIP_REMAP_KEYS,
     }
 
     #: cap on the compression speed l_m |div v|_m in units of c_m: a sliver about to flip has an unbounded
@@ -151,7 +154,7 @@ class DTFEScheme(HydroScheme):
                  viscosity_switch=None, viscosity_switch_min=0.05, viscosity_switch_decay=0.1, conduction=0.5,
                  conduction_switch=True, regularisation=0.0, flip_remap=0.0, flip_relaxation=300.0,
                  flip_relaxation_compression=0.0, flip_relaxation_target="voronoi", offset_force=1.0,
-                 residual_viscosity=0.02):
+                 residual_viscosity=0.02, balsara_switch=True):
         super().__init__(gamma)
         self.C1 = float(viscosity_C1)
         self.C2 = float(viscosity_C2)
@@ -164,6 +167,7 @@ class DTFEScheme(HydroScheme):
         self.voronoi_target = flip_relaxation > 0.0 and flip_relaxation_target == "voronoi"
         self.offset_force = float(offset_force)
         self.residual_viscosity = float(residual_viscosity)
+        self.balsara_switch = balsara_switch is None or bool(balsara_switch)  # the key's None: on
 
     def geometry(self, x, m, box):
         """Re-triangulate and compute volumes, gradients, W_i and the DTFE densities.
@@ -294,13 +298,25 @@ class DTFEScheme(HydroScheme):
         q = rho_m * (self.C2 * comp**2 - self.C1 * c_m * comp)
         return q if switch is None else q * (simplex_sums(switch, simp) / (d + 1))
 
+    def balsara_factors(self, geo, u, G):
+        """Balsara factors B_i (switches.balsara_factors) from G_i (N, D, D), the volume-weighted mean of the
+        exact linear velocity gradients of the simplices around i: div = tr G_i, |curl| = |G_i - G_i^T| / sqrt 2."""
+        A = G - np.transpose(G, (0, 2, 1))
+        curl = np.sqrt(0.5 * np.sum(A * A, axis=(1, 2)))
+        return balsara_factors(np.trace(G, axis1=1, axis2=2), curl, self.sound_speed(geo, u), geo.lengths)
+
     def forces(self, geo, u, v, aux=None):
         """F_i = m_i dv_i/dt (Eq. 9 with viscosity); returns (F, ForceTerms(P_i, q_m)), what the energy
         equation needs so that the pair conserves energy exactly (docs/dtfe.md §4)."""
         d = geo.tess.dim
         simp = geo.tess.simplices
         P = self.pressure(geo, u)
-        q = self.viscous_pressure(geo, u, v, self.noise.viscosity_factors(aux, len(u)) if self.noise.shock else None)
+        G = particle_gradients(geo, v) if self.balsara_switch or self.residual_viscosity > 0.0 else None
+        switch = self.noise.viscosity_factors(aux, len(u)) if self.noise.shock else None
+        if self.balsara_switch:
+            B = self.balsara_factors(geo, u, G)
+            switch = B if switch is None else switch * B
+        q = self.viscous_pressure(geo, u, v, switch)
         P_sum = simplex_sums(P, simp)
         PT = P_sum + (d + 1) * q
         F = geo.tess.star_sum_vectors(PT / (d + 1), geo.gradients)
@@ -309,7 +325,7 @@ class DTFEScheme(HydroScheme):
         F = F if extra_F is None else F + extra_F
         friction = None
         if self.residual_viscosity > 0.0:
-            Fr, friction = residual_forces(geo, geo.faces, geo.density, self.sound_speed(geo, u), v,
+            Fr, friction = residual_forces(geo.faces, geo.density, self.sound_speed(geo, u), v, G,
                                            self.residual_viscosity)
             F = F + Fr
         offset = None

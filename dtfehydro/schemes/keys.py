@@ -34,6 +34,13 @@ SHOCK_SWITCH_KEYS = {
                                                                  "c_i / l_i"),
 }
 
+#: The Balsara (1995) shear switch of the artificial viscosity (docs/noise.md §11), for DTFE and SPH.
+BALSARA_KEYS = {
+    "balsara_switch": Key(bool, None, doc="multiply the viscosity by the Balsara (1995) factor |div v| / (|div v| + "
+                                          "|curl v| + 1e-4 c/l), which turns it off in shear flows (default: on "
+                                          "for DTFE, off for SPH)"),
+}
+
 #: Noise control of the tessellation schemes (docs/noise.md §2-3).
 NOISE_KEYS = {
     "conduction": Key(float, 0.5, non_negative, doc="DTFE, VPH: artificial conduction of u across the Voronoi "

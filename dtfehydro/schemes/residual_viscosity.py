@@ -64,28 +64,28 @@ def particle_gradients(geo, v):
     velocity gradients, V_m grad v_m = sum_k v_k (x) dV_m/dx_k. On a rank of a distributed run the halo
     copies, whose stars the rank does not hold, get their owners' values (``geo.halo_values``)."""
     ptr, idx = geo.tess.stars()
-    G = _star_gradients(ptr, idx, geo.tess.simplices, geo.gradients, v, geo.W)
+    G = _star_gradients(ptr, idx, geo.tess.simplices, geo.gradients, np.ascontiguousarray(v, dtype=np.float64), geo.W)
     return G if geo.halo_values is None else geo.halo_values(G)
 
 
-def residual_forces(geo, faces, rho, c, v, alpha):
+def residual_forces(faces, rho, c, v, G, alpha):
     """The friction forces (N, D) and the per-piece forces f (M, E, D) that :func:`residual_heating` books.
 
     Parameters
     ----------
-    geo : DTFEGeometry
-        Tessellation, simplex-volume gradients and star volumes W_i of the step.
     faces : VoronoiFaces
         The Voronoi faces of the same tessellation.
     rho, c : ndarray (N,)
         Densities and sound speeds.
     v : ndarray (N, D)
         Velocities.
+    G : ndarray (N, D, D)
+        The particles' velocity gradients at v (:func:`particle_gradients`).
     alpha : float
         Strength of the friction.
     """
     v = np.ascontiguousarray(v, dtype=np.float64)
-    f = _frictions(faces.ends, faces.area, faces.separation, rho, c, particle_gradients(geo, v), v, float(alpha))
+    f = _frictions(faces.ends, faces.area, faces.separation, rho, c, G, v, float(alpha))
     return faces.sum(f, -f), f
 
 

@@ -30,13 +30,11 @@ from ..estimators.kernels import m4_dwdr, neighbour_number
 from ..estimators.sph import hk89_density
 from ..parameters import Key, positive
 from .base import ForceTerms, HydroScheme
-from .keys import MONAGHAN_KEYS, SHOCK_SWITCH_KEYS
-from .switches import VISCOSITY_SWITCH, ShockSwitch
+from .keys import BALSARA_KEYS, MONAGHAN_KEYS, SHOCK_SWITCH_KEYS
+from .switches import VISCOSITY_SWITCH, ShockSwitch, balsara_factors
 
 #: eps in the denominator of mu_ij (Monaghan 1992; Fi's epssph), keeps mu finite as r_ij -> 0.
 VISCOSITY_EPS = 0.01
-#: c_i/h_i term of the Balsara (1995) switch, keeps f_i finite in still gas.
-BALSARA_EPS = 1e-4
 #: beta of the signal velocity v_sig,ij = c_i + c_j - 3 w_ij (Monaghan 1997; SWIFT's Gadget-2 scheme).
 SIGNAL_BETA = 3.0
 #: Pair kernels run on one thread below this many pairs (or k-NN entries): waking the thread pool costs
@@ -263,10 +261,9 @@ class SPHScheme(HydroScheme):
     name = "sph"
     parameters = {
         **MONAGHAN_KEYS,
-        "balsara_switch": Key(bool, False, doc="SPH: multiply the viscosity by the Balsara (1995) switch"),
         "n_neighbours": Key(int, None, positive, doc="SPH: neighbours inside 2h, counting the particle itself "
                                                      "(default 40/14/5 in 3D/2D/1D)"),
-        **SHOCK_SWITCH_KEYS,
+        **SHOCK_SWITCH_KEYS, **BALSARA_KEYS,
     }
 
     def __init__(self, gamma, viscosity_alpha=1.0, viscosity_beta=2.0, balsara_switch=False, n_neighbours=None,
@@ -274,7 +271,7 @@ class SPHScheme(HydroScheme):
         super().__init__(gamma)
         self.alpha = float(viscosity_alpha)
         self.beta = float(viscosity_beta)
-        self.balsara_switch = bool(balsara_switch)
+        self.balsara_switch = bool(balsara_switch)  # the key's None: off
         self.n_neighbours = n_neighbours
         self.shock = ShockSwitch(viscosity_switch_min, viscosity_switch_decay) if viscosity_switch else None  # None: off
 
@@ -341,8 +338,7 @@ class SPHScheme(HydroScheme):
         if curl_pairs.shape[1]:  # no curl in 1D
             curl_sum = _pair_sum(geo, m[j, None] * curl_pairs, m[i, None] * curl_pairs)
             curl = np.linalg.norm(curl_sum, axis=1) / geo.density
-        denom = np.abs(div) + curl + BALSARA_EPS * self.sound_speed(geo, u) / geo.h
-        return np.divide(np.abs(div), denom, out=np.zeros_like(div), where=denom > 0.0)
+        return balsara_factors(div, curl, self.sound_speed(geo, u), geo.h)
 
     def viscosity(self, geo, u, v, aux=None):
         """Monaghan (1992) Pi_ij >= 0 per pair, zero for receding pairs (times the Balsara and shock switches

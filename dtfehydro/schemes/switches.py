@@ -13,6 +13,8 @@ checkpoints carry them and restarts continue them exactly.
   with the Laplacian of u, beta l_i lap(u)_i / sqrt(u_i), decays at c_i / l_i towards ``minimum``, and is
   capped by maximum (1 - f_i) so that there is no conduction where the viscosity acts (shocks). Without the
   switch alpha_D = maximum (1 - f_i) everywhere.
+* :func:`balsara_factors` (Balsara 1995, JCP 121, 357): B_i = |div v|_i / (|div v|_i + |curl v|_i + 1e-4 c_i/l_i),
+  1 in pure compression and 0 in pure shear; recomputed from the velocities at every force evaluation.
 """
 import numpy as np
 
@@ -20,6 +22,15 @@ import numpy as np
 VISCOSITY_SWITCH = "ViscositySwitch"
 DIVERGENCE_PREVIOUS = "VelocityDivergencePrevious"
 CONDUCTION_SWITCH = "ConductionSwitch"
+#: Floor of the Balsara denominator in units of c_i / l_i.
+BALSARA_EPS = 1e-4
+
+
+def balsara_factors(div, curl, c, lengths):
+    """Balsara (1995) B_i = |div v|_i / (|div v|_i + |curl v|_i + 1e-4 c_i / l_i) of per-particle estimates of
+    div v (N,) and |curl v| (N,), with sound speeds c and lengths l (h_i in SPH)."""
+    denom = np.abs(div) + curl + BALSARA_EPS * c / lengths
+    return np.divide(np.abs(div), denom, out=np.zeros_like(div), where=denom > 0.0)
 
 
 class ShockSwitch:

@@ -30,7 +30,8 @@ def test_zero_force_under_uniform_pressure(d):
     # and 50 steps of the paper's scheme keep every velocity at that level. (Not with conduction: it exists to
     # smooth u across contacts, so a uniform-P state with non-uniform u is, by design, not left at rest; nor with
     # flip relaxation, whose offsets relax to the Voronoi cells and so move the pressures, docs/noise.md §10.)
-    integ = Integrator(DTFEScheme(GAMMA, conduction=0.0, flip_relaxation=0.0, residual_viscosity=0.0), cfl=0.3)
+    integ = Integrator(DTFEScheme(GAMMA, conduction=0.0, flip_relaxation=0.0, residual_viscosity=0.0,
+                                  balsara_switch=False), cfl=0.3)
     for _ in range(50):
         integ.step(st, integ.timestep(st))
     vscale = scale * st.t

@@ -93,11 +93,34 @@ def test_residual_viscosity_leaves_a_linear_flow_alone(dim):
     deep = np.all((x > 0.3) & (x < 0.7), axis=1)
     assert deep.sum() > 100
     assert np.abs(particle_gradients(geo, v)[deep] - A).max() < 1e-12
-    F, _ = residual_forces(geo, geo.faces, geo.density, np.ones(len(x)), v, 0.1)
+    F, _ = residual_forces(geo.faces, geo.density, np.ones(len(x)), v, particle_gradients(geo, v), 0.1)
     scale = np.abs(A).max() * 0.1 * np.mean(geo.W)  # rho c A |Delta| ~ (1/l^D) l^(D-1) |A| l
     assert np.abs(F[deep]).max() < 1e-12 * scale
     uniform = np.tile(rng.standard_normal(dim), (len(x), 1))
-    assert np.abs(residual_forces(geo, geo.faces, geo.density, np.ones(len(x)), uniform, 0.1)[0]).max() < 1e-15
+    F_uniform, _ = residual_forces(geo.faces, geo.density, np.ones(len(x)), uniform, particle_gradients(geo, uniform), 0.1)
+    assert np.abs(F_uniform).max() < 1e-15
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_balsara_factor_is_one_in_compression_and_zero_in_shear(dim):
+    """docs/noise.md §11: for v = A x the particle gradients are exact (away from the periodic seam), so the
+    factor is |tr A| / (|tr A| + |curl A| + 1e-4 c/l): 1 for a uniform compression, 0 for a rigid rotation,
+    and in between for their sum; q_m of a compressing simplex is scaled by the mean factor of its vertices."""
+    rng, x, geo = _residual_setup(dim, 21 + dim)
+    scheme = DTFEScheme(5 / 3)
+    deep = np.all((x > 0.3) & (x < 0.7), axis=1)
+    u = np.full(len(x), 1e-12)  # a cold gas: the 1e-4 c/l floor is negligible
+    rotation = np.zeros((dim, dim))
+    rotation[0, 1], rotation[1, 0] = -1.0, 1.0
+    for A, expected in ((-np.eye(dim), 1.0), (rotation, 0.0), (-np.eye(dim) + 0.5 * dim * rotation, 1.0 / 2.0)):
+        v = x @ A.T
+        B = scheme.balsara_factors(geo, u, particle_gradients(geo, v))
+        assert np.abs(B[deep] - expected).max() < 1e-6
+    v = x @ (-np.eye(dim) + 0.5 * dim * rotation).T
+    q_off = DTFEScheme(5 / 3, balsara_switch=False).viscous_pressure(geo, u, v)
+    q_on = scheme.viscous_pressure(geo, u, v, scheme.balsara_factors(geo, u, particle_gradients(geo, v)))
+    inner = np.all(deep[geo.tess.simplices], axis=1) & (q_off > 0.0)
+    assert inner.sum() > 50 and np.abs(q_on[inner] / q_off[inner] - 0.5).max() < 1e-6
 
 
 @pytest.mark.parametrize("dim", [2, 3])
@@ -108,7 +131,7 @@ def test_residual_viscosity_damps_noise_conservatively(dim):
     n = len(x)
     v = 0.1 * rng.standard_normal((n, dim))
     c = rng.uniform(0.5, 2.0, n)
-    F, f = residual_forces(geo, geo.faces, geo.density, c, v, 0.1)
+    F, f = residual_forces(geo.faces, geo.density, c, v, particle_gradients(geo, v), 0.1)
     power = float(np.sum(F * v))
     heat = residual_heating(geo.faces, f, v)
     assert np.abs(F.sum(axis=0)).max() < 1e-14 * np.abs(F).sum()
