@@ -10,10 +10,10 @@ from scipy.spatial import Delaunay, cKDTree
 from ..estimators.dtfe import contiguous_volumes, dtfe_density, dtfe_slice
 from ..estimators.kernels import neighbour_number
 from ..estimators.sph import smoothing_lengths, sph_density, sph_gather_density
-from ..morton import morton_order
 from ..mesh.ghosts import ghost_images
 from ..mesh.simplices import simplex_volumes
 from ..mesh.tessellation import delaunay
+from ..morton import morton_order
 from ..timing import StageTimer
 
 

@@ -34,8 +34,8 @@ from collections import namedtuple
 import numpy as np
 from numba import njit, prange
 
-from .bowyer_watson import in_sphere, insert_points, orient, with_initial_simplex
 from ..morton import morton_order
+from .bowyer_watson import in_sphere, insert_points, orient, with_initial_simplex
 from .simplices import simplex_points, translate_is_certain, translate_sphere
 
 _CHUNK = 4096     # tetrahedra per parallel work item

@@ -298,12 +298,14 @@ class DTFEScheme(HydroScheme):
         q = rho_m * (self.C2 * comp**2 - self.C1 * c_m * comp)
         return q if switch is None else q * (simplex_sums(switch, simp) / (d + 1))
 
-    def balsara_factors(self, geo, u, G):
-        """Balsara factors B_i (switches.balsara_factors) from G_i (N, D, D), the volume-weighted mean of the
-        exact linear velocity gradients of the simplices around i: div = tr G_i, |curl| = |G_i - G_i^T| / sqrt 2."""
+    @staticmethod
+    def balsara_factors(geo, c, G):
+        """Balsara factors B_i (switches.balsara_factors) for sound speeds c from G_i (N, D, D), the volume-weighted
+        mean of the exact linear velocity gradients of the simplices around i: div = tr G_i, |curl| = |G_i - G_i^T|
+        / sqrt 2."""
         A = G - np.transpose(G, (0, 2, 1))
         curl = np.sqrt(0.5 * np.sum(A * A, axis=(1, 2)))
-        return balsara_factors(np.trace(G, axis1=1, axis2=2), curl, self.sound_speed(geo, u), geo.lengths)
+        return balsara_factors(np.trace(G, axis1=1, axis2=2), curl, c, geo.lengths)
 
     def forces(self, geo, u, v, aux=None):
         """F_i = m_i dv_i/dt (Eq. 9 with viscosity); returns (F, ForceTerms(P_i, q_m)), what the energy
@@ -311,10 +313,11 @@ class DTFEScheme(HydroScheme):
         d = geo.tess.dim
         simp = geo.tess.simplices
         P = self.pressure(geo, u)
+        c = self.sound_speed(geo, u)
         G = particle_gradients(geo, v) if self.balsara_switch or self.residual_viscosity > 0.0 else None
         switch = self.noise.viscosity_factors(aux, len(u)) if self.noise.shock else None
         if self.balsara_switch:
-            B = self.balsara_factors(geo, u, G)
+            B = self.balsara_factors(geo, c, G)
             switch = B if switch is None else switch * B
         q = self.viscous_pressure(geo, u, v, switch)
         P_sum = simplex_sums(P, simp)
@@ -325,12 +328,11 @@ class DTFEScheme(HydroScheme):
         F = F if extra_F is None else F + extra_F
         friction = None
         if self.residual_viscosity > 0.0:
-            Fr, friction = residual_forces(geo.faces, geo.density, self.sound_speed(geo, u), v, G,
-                                           self.residual_viscosity)
+            Fr, friction = residual_forces(geo.faces, geo.density, c, v, G, self.residual_viscosity)
             F = F + Fr
         offset = None
         if self.offset_force > 0.0 and aux is not None and VOLUME_OFFSET in aux:
-            weights = compression_weights(self.sound_speed(geo, u), geo.lengths, self.velocity_divergence(geo, v))
+            weights = compression_weights(c, geo.lengths, self.velocity_divergence(geo, v))
             offset = offset_forces(geo, P_sum, aux[VOLUME_OFFSET] * weights, self.offset_force)
             F = F + offset
         return F, ForceTerms(P, q, heating, shape, friction, offset)

@@ -64,7 +64,8 @@ def particle_gradients(geo, v):
     velocity gradients, V_m grad v_m = sum_k v_k (x) dV_m/dx_k. On a rank of a distributed run the halo
     copies, whose stars the rank does not hold, get their owners' values (``geo.halo_values``)."""
     ptr, idx = geo.tess.stars()
-    G = _star_gradients(ptr, idx, geo.tess.simplices, geo.gradients, np.ascontiguousarray(v, dtype=np.float64), geo.W)
+    v = np.ascontiguousarray(v, dtype=np.float64)
+    G = _star_gradients(ptr, idx, geo.tess.simplices, geo.gradients, v, geo.W)
     return G if geo.halo_values is None else geo.halo_values(G)
 
 

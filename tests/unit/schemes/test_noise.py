@@ -97,7 +97,8 @@ def test_residual_viscosity_leaves_a_linear_flow_alone(dim):
     scale = np.abs(A).max() * 0.1 * np.mean(geo.W)  # rho c A |Delta| ~ (1/l^D) l^(D-1) |A| l
     assert np.abs(F[deep]).max() < 1e-12 * scale
     uniform = np.tile(rng.standard_normal(dim), (len(x), 1))
-    F_uniform, _ = residual_forces(geo.faces, geo.density, np.ones(len(x)), uniform, particle_gradients(geo, uniform), 0.1)
+    F_uniform, _ = residual_forces(geo.faces, geo.density, np.ones(len(x)), uniform,
+                                   particle_gradients(geo, uniform), 0.1)
     assert np.abs(F_uniform).max() < 1e-15
 
 
@@ -110,15 +111,16 @@ def test_balsara_factor_is_one_in_compression_and_zero_in_shear(dim):
     scheme = DTFEScheme(5 / 3)
     deep = np.all((x > 0.3) & (x < 0.7), axis=1)
     u = np.full(len(x), 1e-12)  # a cold gas: the 1e-4 c/l floor is negligible
+    c = scheme.sound_speed(geo, u)
     rotation = np.zeros((dim, dim))
     rotation[0, 1], rotation[1, 0] = -1.0, 1.0
     for A, expected in ((-np.eye(dim), 1.0), (rotation, 0.0), (-np.eye(dim) + 0.5 * dim * rotation, 1.0 / 2.0)):
         v = x @ A.T
-        B = scheme.balsara_factors(geo, u, particle_gradients(geo, v))
+        B = scheme.balsara_factors(geo, c, particle_gradients(geo, v))
         assert np.abs(B[deep] - expected).max() < 1e-6
     v = x @ (-np.eye(dim) + 0.5 * dim * rotation).T
     q_off = DTFEScheme(5 / 3, balsara_switch=False).viscous_pressure(geo, u, v)
-    q_on = scheme.viscous_pressure(geo, u, v, scheme.balsara_factors(geo, u, particle_gradients(geo, v)))
+    q_on = scheme.viscous_pressure(geo, u, v, scheme.balsara_factors(geo, c, particle_gradients(geo, v)))
     inner = np.all(deep[geo.tess.simplices], axis=1) & (q_off > 0.0)
     assert inner.sum() > 50 and np.abs(q_on[inner] / q_off[inner] - 0.5).max() < 1e-6
 
