@@ -1,7 +1,7 @@
 """Compile every numba kernel ahead of a run, on several cores at once (``dtfehydro compile``).
 
 A fresh install has an empty numba cache, so the first run of each code path compiles its kernels one after the
-other on one core (about 2 minutes in all, on this project's 2-core reference machine). :func:`compile_kernels` instead runs small workloads that call the
+other on one core (about 4 minutes in all, on this project's 2-core reference machine). :func:`compile_kernels` instead runs small workloads that call the
 kernels with the argument types of real runs, in chains of workloads, one process per chain; numba's on-disk
 cache (``cache=True``) then serves every later process. The results of the
 workloads are discarded: compiling is all they are for.
@@ -125,8 +125,11 @@ def _distributed():
 
 #: Chains of workloads: each chain runs in a process of its own, its workloads one after the other, the chains at
 #: the same time. A workload loads from numba's cache what an earlier one of either chain compiled, so the heavy
-#: shared kernels (the triangulation, the SPH neighbours) come first, and the two chains take about equally long
-#: (71 and 80 s from an empty cache on the reference machine).
+#: shared kernels (the triangulation, the SPH neighbours) come first, and the two chains take about equally long.
+#: From an empty cache on the reference machine one process takes 239 s (126 s for the first chain, then 112 s for
+#: what the second adds), the two side by side 120-154 s. Holding the second chain's tessellation workloads back
+#: until the first chain has compiled the triangulation, so that no kernel is compiled twice, was no faster
+#: (124 s against 120 s).
 CHAINS = ((_dtfe_densities, _kinetic), (_sph_and_cooling, _dtfe_fields, _dtfe_and_vph_steps, _distributed))
 
 
