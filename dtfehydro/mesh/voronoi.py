@@ -179,7 +179,6 @@ def _pieces_3d(x, cen, edges, area, first, second, third, higher):
         second[e] = acc[0]
 
 
-@njit(cache=True, parallel=True)
 def voronoi_pieces(vx, edges, higher=True):
     """Signed Voronoi face pieces of every simplex edge.
 
@@ -204,14 +203,21 @@ def voronoi_pieces(vx, edges, higher=True):
         int |y|^2 y dA.
     """
     m, k, d = vx.shape
+    if d == 1:  # the face of a segment is its midpoint (no kernel to compile for 1D runs)
+        ne = edges.shape[0]
+        return np.ones((m, ne)), np.zeros((m, ne, 1)), np.zeros((m, ne)), np.zeros((m, ne, 1))
+    return _voronoi_pieces(vx, edges, higher)
+
+
+@njit(cache=True, parallel=True)
+def _voronoi_pieces(vx, edges, higher):
+    """:func:`voronoi_pieces` in 2D and 3D."""
+    m, k, d = vx.shape
     ne = edges.shape[0]
     area = np.zeros((m, ne))
     first = np.zeros((m, ne, d))
     second = np.zeros((m, ne))
     third = np.zeros((m, ne, d))
-    if d == 1:  # the face of a segment is its midpoint
-        area[:, 0] = 1.0
-        return area, first, second, third
     for s in prange(m):
         cen = np.empty(d)
         _simplex_circumcentre(vx[s], cen)
@@ -297,7 +303,7 @@ class VoronoiFaces:
         vx = tess.vertex_coordinates(positions)
         area, first, second, third = voronoi_pieces(vx, EDGES[d], moments)
         sep, dist = edge_separations(vx, EDGES[d])
-        ends = tess.simplices[:, EDGES[d][:, :2]]
+        ends = np.ascontiguousarray(tess.simplices[:, EDGES[d][:, :2]])  # one kernel signature for every D
         faces = cls(tess, ends, area, first, second, third, sep, dist)
         half = area * dist / (2.0 * d)
         faces.volumes = faces.sum(half, half)

@@ -107,3 +107,15 @@ def test_one_dimensional_cells_are_half_gaps():
     gaps = np.diff(np.concatenate([x[-1:, 0] - 1.0, x[:, 0], x[:1, 0] + 1.0]))
     assert np.allclose(faces.volumes, 0.5 * (gaps[:-1] + gaps[1:]), rtol=1e-12, atol=0)
     assert EDGES[1].shape == (1, 4)
+
+
+@pytest.mark.parametrize("dim", [1, 2, 3])
+def test_face_arrays_have_one_layout_in_every_dimension(dim):
+    """The per-edge arrays the face kernels take are C-contiguous whatever D, so each kernel is compiled once;
+    in 1D every face is the unit point between two neighbours, without the 2D/3D kernel."""
+    x = np.random.default_rng(dim).random((60, dim))
+    faces = VoronoiFaces.of(delaunay(x, np.ones(dim)), x)
+    for a in (faces.ends, faces.area, faces.first, faces.separation, faces.distance):
+        assert a.flags.c_contiguous and a.dtype in (np.int64, np.float64)
+    if dim == 1:
+        assert np.all(faces.area == 1.0) and not faces.first.any() and not faces.third.any()
