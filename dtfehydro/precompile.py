@@ -127,7 +127,7 @@ def _distributed():
 #: the same time. A workload loads from numba's cache what an earlier one of either chain compiled, so the heavy
 #: shared kernels (the triangulation, the SPH neighbours) come first, and the two chains take about equally long.
 #: From an empty cache on the reference machine one process takes 239 s (126 s for the first chain, then 112 s for
-#: what the second adds), the two side by side 120-154 s. Holding the second chain's tessellation workloads back
+#: what the second adds), the two side by side 120-165 s. Holding the second chain's tessellation workloads back
 #: until the first chain has compiled the triangulation, so that no kernel is compiled twice, was no faster
 #: (124 s against 120 s).
 CHAINS = ((_dtfe_densities, _kinetic), (_sph_and_cooling, _dtfe_fields, _dtfe_and_vph_steps, _distributed))
