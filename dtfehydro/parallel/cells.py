@@ -5,7 +5,9 @@ mean spacing per cell). A :class:`Region` is a set of cells; a rank that importe
 particle in it, so any ball inside the region's cells has all its particles on the rank. With
 ``images=True`` (Delaunay halos) the cells carry a periodic image: coordinates in [-G, 2G) per axis, the
 cell c holding the particles of cell c mod G shifted by floor(c / G) boxes. With ``images=False`` (SPH
-halos, minimum-image distances) cells are wrapped into [0, G). Whether a ball's cells are all held is one
+halos, minimum-image distances) cells are wrapped into [0, G). A Delaunay region may also be *periodic*
+along some axes (:meth:`Region.make_periodic`): there its cells are wrapped as well, for a rank whose
+region spans the whole period of the axis and is tessellated with the real periodicity along it. Whether a ball's cells are all held is one
 look-up in a summed table of the held cells (:meth:`Region.boxes_held`), O(2^D) per ball.
 """
 import math
@@ -44,12 +46,12 @@ def _box_size(lo, hi, s):
 @njit(cache=True, inline="always")
 def _cell_of_box(lo, hi, s, t, g, wrap, c):
     """Coordinates (into c) of the t-th cell of box s of [lo, hi], the first axis fastest (wrapped into the grid
-    of g cells per axis if wrap)."""
+    of g cells along the axes k with wrap[k])."""
     r = t
     for k in range(lo.shape[1]):
         span = hi[s, k] - lo[s, k] + 1
         c[k] = lo[s, k] + r % span
-        if wrap:
+        if wrap[k]:
             c[k] %= g
         r //= span
 
@@ -108,6 +110,18 @@ class Region:
         self.images = images
         self.width = self.box / self.g
         self.codes = np.zeros(0, dtype=np.int64)
+        self.periodic = np.zeros(self.dim, dtype=bool)
+        self._table = None
+
+    @property
+    def wrapped(self):
+        """(D,) bool: the axes along which cells are wrapped into [0, G) (every axis without images)."""
+        return self.periodic | (not self.images)
+
+    def make_periodic(self, axes):
+        """Wrap the cells along ``axes`` (D,) bool from now on (a Delaunay region spanning their whole period)."""
+        self.periodic = np.asarray(axes, dtype=bool) & self.images
+        self.codes = np.unique(self.encode(self.coords(self.codes)))
         self._table = None
 
     def coords(self, codes):
@@ -120,15 +134,17 @@ class Region:
         return out
 
     def box_codes(self, lo, hi):
-        """Sorted unique codes of the cells in the boxes [lo, hi] (M, D) (wrapped unless ``images``)."""
+        """Sorted unique codes of the cells in the boxes [lo, hi] (M, D) (wrapped along :attr:`wrapped`)."""
         lo = np.ascontiguousarray(lo, dtype=np.int64)
-        hi = np.ascontiguousarray(hi, dtype=np.int64)
-        if not self.images:  # a wrapped box never needs more than the G cells of an axis
-            hi = np.minimum(hi, lo + self.g - 1)
-        n = _box_codes(lo, hi, self.g, not self.images, True, np.zeros(0, dtype=np.int64))
+        hi = np.ascontiguousarray(self._clipped(lo, hi), dtype=np.int64)
+        n = _box_codes(lo, hi, self.g, self.wrapped, True, np.zeros(0, dtype=np.int64))
         out = np.empty(n, dtype=np.int64)
-        _box_codes(lo, hi, self.g, not self.images, False, out)
+        _box_codes(lo, hi, self.g, self.wrapped, False, out)
         return np.unique(out[out >= 0])
+
+    def _clipped(self, lo, hi):
+        """hi of boxes [lo, hi], at most G cells along the wrapped axes (a wrapped box never needs more)."""
+        return np.where(self.wrapped, np.minimum(hi, lo + self.g - 1), hi)
 
     def ball_boxes(self, centres, radii):
         """Cell boxes [lo, hi] (M, D) covering balls (centres (M, D), radii (M,)), clipped to [-G-1, 2G]."""
@@ -141,9 +157,7 @@ class Region:
     def covers(self, centres, radii):
         """Does the region hold every cell that each ball (centre, radius) meets?"""
         lo, hi = self.ball_boxes(centres, radii)
-        if not self.images:
-            hi = np.minimum(hi, lo + self.g - 1)
-        return self.boxes_held(lo, hi)
+        return self.boxes_held(lo, self._clipped(lo, hi))
 
     def boxes_held(self, lo, hi):
         """Are all cells of each box [lo, hi] (M, D) held? From the held-cell counts of boxes by inclusion-
@@ -151,35 +165,33 @@ class Region:
         if self._table is None:
             self._table = self._summed_table()
         start, table, shape = self._table
-        if not self.images:  # into the frame of the table: from its start, modulo the grid
+        wrapped = self.wrapped
+        if wrapped.any():  # into the frame of the table along the wrapped axes: from its start, modulo the grid
             width = hi - lo
-            lo = (lo - start) % self.g
-            hi, start = lo + width, np.zeros_like(start)
+            lo = np.where(wrapped, (lo - start) % self.g, lo)
+            hi, start = lo + width, np.where(wrapped, 0, start)
         return _boxes_held(start, table, shape, lo, hi)
 
     def _summed_table(self):
-        """(first cell, summed table (flattened), its shape). With images, the table covers the bounding box of
-        the held cells. Without (cells wrapped into the grid), each axis is unwrapped after the widest run of
-        cells not held, and an axis whose every cell is held is laid out twice, so that any box of at most G
-        cells per axis lies in the table without wrapping."""
+        """(first cell, summed table (flattened), its shape). Along an axis with images the table covers the
+        extent of the held cells. Along a wrapped axis it is unwrapped after the widest run of cells not held,
+        or laid out twice if every cell of the axis is held, so that any box of at most G cells along it lies
+        in the table without wrapping."""
         cells = self.coords(self.codes)
         if not len(cells):
             return np.zeros(self.dim, dtype=np.int64), np.zeros(1, dtype=np.int32), np.ones(self.dim, dtype=np.int64)
-        if self.images:
-            start = cells.min(axis=0)
-            frame, length = cells - start, cells.max(axis=0) - start + 1
-        else:
-            start, length = np.zeros(self.dim, dtype=np.int64), np.zeros(self.dim, dtype=np.int64)
-            for k in range(self.dim):
-                occupied = np.unique(cells[:, k])
-                gaps = np.diff(np.append(occupied, occupied[0] + self.g)) - 1  # cells not held after each
-                widest = int(np.argmax(gaps))
-                start[k] = (occupied[widest] + gaps[widest] + 1) % self.g
-                length[k] = self.g - gaps[widest] if gaps[widest] > 0 else 2 * self.g
-            frame = (cells - start) % self.g
-            for k in range(self.dim):
-                if length[k] == 2 * self.g:
-                    frame = np.concatenate([frame, frame + np.eye(self.dim, dtype=np.int64)[k] * self.g])
+        start, length = cells.min(axis=0), cells.max(axis=0) - cells.min(axis=0) + 1
+        wrapped = self.wrapped
+        for k in np.flatnonzero(wrapped):
+            occupied = np.unique(cells[:, k])
+            gaps = np.diff(np.append(occupied, occupied[0] + self.g)) - 1  # cells not held after each
+            widest = int(np.argmax(gaps))
+            start[k] = (occupied[widest] + gaps[widest] + 1) % self.g
+            length[k] = self.g - gaps[widest] if gaps[widest] > 0 else 2 * self.g
+        frame = np.where(wrapped, (cells - start) % self.g, cells - start)
+        for k in np.flatnonzero(wrapped):
+            if length[k] == 2 * self.g:
+                frame = np.concatenate([frame, frame + np.eye(self.dim, dtype=np.int64)[k] * self.g])
         held = np.zeros(tuple(length + 1), dtype=np.int32)
         held[tuple((frame + 1).T)] = 1
         for k in range(self.dim):
@@ -194,10 +206,9 @@ class Region:
         return new
 
     def encode(self, coords):
-        """Codes (K,) of cell coordinates (K, D) (wrapped first unless ``images``); -1 outside [-G, 2G)."""
+        """Codes (K,) of cell coordinates (K, D) (wrapped first along :attr:`wrapped`); -1 outside [-G, 2G)."""
         c = np.asarray(coords, dtype=np.int64)
-        if not self.images:
-            c = c % self.g
+        c = np.where(self.wrapped, c % self.g, c)
         code = np.zeros(len(c), dtype=np.int64)
         for k in range(self.dim - 1, -1, -1):
             code = code * (3 * self.g) + c[:, k] + self.g

@@ -11,7 +11,10 @@ the connectivity coordinates of the serial code.
 The local box's periodicity and the dummies are not the real box's: a simplex with a dummy vertex or one
 wrapped across a face of the local box is *foreign*. Any other simplex whose circumsphere lies in held
 cells is a simplex of the real tessellation: every real point inside the sphere is a point of the local set
-at its real place, and the sphere is empty of the local set (docs/parallel.md §3).
+at its real place, and the sphere is empty of the local set (docs/parallel.md §3). Along an axis where the
+region is periodic (it spans the whole period, :meth:`~dtfehydro.parallel.cells.Region.make_periodic`) the
+local box is the real box and its periodicity the real one: the particles are held once, without images, and
+a simplex wrapped across that face is real.
 """
 import numpy as np
 from numba import njit
@@ -39,7 +42,9 @@ class LocalMesh:
         cells = region.coords(region.codes)
         self.held, self.img = halo.points(cells)
         self.box = region.box
-        first, last = cells.min(axis=0), cells.max(axis=0)
+        self.periodic = region.periodic
+        first = np.where(self.periodic, 0, cells.min(axis=0))
+        last = np.where(self.periodic, region.g - 1, cells.max(axis=0))
         self.lo = first * region.width
         self.side = (last - first + 1) * region.width
         self.dummies = self._dummies(region, first, last)
@@ -82,7 +87,13 @@ class LocalMesh:
         tess = self.tessellator(local, self.side, self.noise)
         self._simplices, self._images, self._wrap = tess.simplices, tess.images, wrap.astype(np.int64)
         self._real = real + self.noise
-        return tess.simplices, _foreign(tess.simplices, tess.images, self._wrap, len(self.held))
+        return tess.simplices, _foreign(tess.simplices, tess.images, self._wrap, len(self.held), self.periodic)
+
+    def vertex_images(self, rows):
+        """Periodic images (K, D+1, D) int8 of the vertices of simplices ``rows`` (K,) of the last :meth:`tessellate` in
+        the real box: the image of the point, and along the periodic axes the wrap of the simplex across the box."""
+        return _vertex_images(self._simplices, self._images, self._wrap, self.point_images, self.periodic,
+                              np.asarray(rows, dtype=np.int64))
 
     def spheres(self, rows):
         """Circumcentres (K, D) and circumradii (K,) of simplices ``rows`` (K,) of the last :meth:`tessellate`,
@@ -91,9 +102,9 @@ class LocalMesh:
 
 
 @njit(cache=True)
-def _foreign(simplices, images, wrap, n_held):
-    """Simplices with a dummy vertex (index >= n_held) or a vertex off its real place: local-box image
-    ``images`` other than the ``wrap`` of its point."""
+def _foreign(simplices, images, wrap, n_held, periodic):
+    """Simplices with a dummy vertex (index >= n_held) or a vertex off its real place: along an axis that is
+    not ``periodic``, a local-box image ``images`` other than the ``wrap`` of its point."""
     m, k = simplices.shape
     out = np.zeros(m, dtype=np.bool_)
     for s in range(m):
@@ -102,8 +113,22 @@ def _foreign(simplices, images, wrap, n_held):
             if v >= n_held:
                 out[s] = True
             for q in range(wrap.shape[1]):
-                if images[s, a, q] != wrap[v, q]:
+                if not periodic[q] and images[s, a, q] != wrap[v, q]:
                     out[s] = True
+    return out
+
+
+@njit(cache=True)
+def _vertex_images(simplices, images, wrap, point_images, periodic, rows):
+    """:meth:`LocalMesh.vertex_images`: point_images[v] + (images[s, a] - wrap[v]) along the periodic axes."""
+    k, d = simplices.shape[1], wrap.shape[1]
+    out = np.empty((len(rows), k, d), dtype=np.int8)  # images of a simplex that fits in the box: -2..2
+    for r in range(len(rows)):
+        s = rows[r]
+        for a in range(k):
+            v = simplices[s, a]
+            for q in range(d):
+                out[r, a, q] = point_images[v, q] + (images[s, a, q] - wrap[v, q] if periodic[q] else 0)
     return out
 
 

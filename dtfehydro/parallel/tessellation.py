@@ -127,12 +127,13 @@ def _uncertified(region, spheres, foreign, slack):
 @njit(cache=True)
 def _serial_translate(simplices, held, img, positions, noise, box):
     """The translate the serial code keeps (circumcentre in the box) of simplices of points (held index
-    ``held``, image ``img``), found from one translation-invariant representative so that every rank chooses
-    alike: the vertices sorted by (particle, image), the lowest at image 0 (the held particles are sorted by
-    id, so held indices order as the ids); its circumcentre's box is then subtracted. Returns (held indices
-    (M, D+1) int64, images (M, D+1, D) int8, whether some image is beyond -1..1)."""
+    ``held``; ``img`` (M, D+1, D) the periodic image of each vertex), found from one translation-invariant
+    representative so that every rank chooses alike: the vertices sorted by (particle, image), the lowest at
+    image 0 (the held particles are sorted by id, so held indices order as the ids); its circumcentre's box is
+    then subtracted. Returns (held indices (M, D+1) int64, images (M, D+1, D) int8, whether some image is
+    beyond -1..1)."""
     m, k = simplices.shape
-    d = img.shape[1]
+    d = img.shape[2]
     out_id = np.empty((m, k), dtype=np.int64)
     out_img = np.empty((m, k, d), dtype=np.int8)
     wide = False
@@ -142,7 +143,7 @@ def _serial_translate(simplices, held, img, positions, noise, box):
         for a in range(k):
             parts[a] = held[simplices[s, a]]
             for q in range(d):
-                imgs[a, q] = img[simplices[s, a], q]
+                imgs[a, q] = img[s, a, q]
         translate_sphere(positions, noise, box, parts, imgs, order, x, cof, cen)
         for a in range(k):
             out_id[s, a] = parts[order[a]]
@@ -171,8 +172,8 @@ def _run_starts(s, images):
 
 
 def _canonical_set(simp, ring, held, img, halo, noise, box, comm):
-    """The needed simplices in the serial translate and canonical order, each once, as held indices;
-    with their ring (1 where a vertex is owned by this rank)."""
+    """The needed simplices in the serial translate and canonical order, each once, as held indices (vertex
+    images ``img`` (M, D+1, D)); with their ring (1 where a vertex is owned by this rank)."""
     vh, vimg, wide = _serial_translate(simp, held, img, halo.held["positions"], noise, box)
     comm.raise_together("a Delaunay simplex spans more than the periodic box: too few particles for this box"
                         if wide else None)
@@ -233,7 +234,10 @@ def distributed_delaunay(particles, box, dec, comm, *, rings=1, reach=None):
     halo = Halo({"ids": ids, "positions": x}, b, dec, region.level, comm)
     first = rings * (REACH[d] if reach is None else reach) * spacing
     want = region.dilated(np.unique(cell_coords(x, b, region.level), axis=0), first)
-    return _certified(halo, region, n, comm, rings, want, 0.0, None)
+    cells = region.coords(want)
+    region.make_periodic(cells.max(axis=0, initial=-region.g) - cells.min(axis=0, initial=2 * region.g) + 1
+                         >= region.g)  # the first cells span the period: tessellate along it periodically
+    return _certified(halo, region, n, comm, rings, np.unique(region.encode(cells)), 0.0, None)
 
 
 def moved_tessellation(tess, positions, comm, *, rings=1):
@@ -278,8 +282,9 @@ def _certified(halo, region, n, comm, rings, want, moved, origin, home=None, mes
     else:
         raise ValueError(f"the halo could not be certified in {_MAX_ROUNDS} rounds (too few particles for "
                          f"{comm.size} ranks, or an extremely clustered set)")
-    s, images, sring = _canonical_set(simp[need], ring[need], held, mesh.point_images, halo, mesh.particle_noise,
-                                      b, comm)
+    rows = np.flatnonzero(need)
+    s, images, sring = _canonical_set(simp[rows], ring[rows], held, mesh.vertex_images(rows), halo,
+                                      mesh.particle_noise, b, comm)
     complete = np.zeros(len(halo.held["ids"]), dtype=bool)
     complete[held[last[:len(held)]]] = True
     return DistributedTessellation(d, n, b, comm.rank, halo.held["ids"], halo.held["positions"],

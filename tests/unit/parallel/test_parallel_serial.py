@@ -91,35 +91,39 @@ def test_one_rank_is_the_serial_code(dim):
     ser = delaunay(x, box)
     simp, img = tess.global_simplices(tess.owned)
     assert np.array_equal(simp, ser.simplices) and np.array_equal(img, ser.images)
+    assert tess.points == 1500  # one rank spans every period: each particle held once, no image copies
     assert np.array_equal(rho, dtfe_density(x, m, box, tess=ser)[parts["ids"]])
     rho_sph, h, _ = distributed_sph_density(parts, box, dec, comm)
     rho_s, h_s = sph_density(x, m, box)
     assert np.array_equal(h, h_s[parts["ids"]]) and np.array_equal(rho_sph, rho_s[parts["ids"]])
 
 
-@pytest.mark.parametrize("images", [True, False])
+@pytest.mark.parametrize("images", [True, False, "periodic"])
 def test_held_boxes_from_the_summed_table(images):
-    """Box coverage by the summed table against a check of every cell: with images (Delaunay halos) and
-    wrapped (SPH halos: a slab wrapping around the first axis, a random set, every cell)."""
+    """Box coverage by the summed table against a check of every cell: with images (Delaunay halos), wrapped
+    (SPH halos: a slab wrapping around the first axis, a random set, every cell) and with images but periodic
+    along the last axis (a Delaunay region spanning that period: a slab, a random set)."""
     rng = np.random.default_rng(3)
     for dim in (2, 3):
-        region = Region(np.ones(dim), 3, images=images)
-        g = region.g
+        g = 1 << 3
+        periodic = np.arange(dim) == dim - 1 if images == "periodic" else np.zeros(dim, dtype=bool)
         for kind in ("slab", "random", "all"):
-            if images and kind != "random":
+            if (images is True and kind != "random") or (images == "periodic" and kind == "all"):
                 continue
             cells = {"slab": lambda: np.array(list(itertools.product([g - 2, g - 1, 0, 1], *[range(g)] * (dim - 1)))),
                      "random": lambda: rng.integers(-3 if images else 0, g + 3 if images else g,
                                                     size=(60 * dim**2, dim)),
                      "all": lambda: np.array(list(itertools.product(*[range(g)] * dim)))}[kind]()
-            region = Region(np.ones(dim), 3, images=images)
+            region = Region(np.ones(dim), 3, images=bool(images))
+            region.make_periodic(periodic)
             region.add(np.unique(region.encode(cells)))
             held = set(map(tuple, region.coords(region.codes)))
             lo = rng.integers(-g - 1, 2 * g, size=(3000, dim))
             lo[:1000] = region.coords(region.codes)[rng.integers(0, len(region.codes), 1000)]  # at held cells
             hi = lo + rng.integers(0, 3, size=lo.shape)
-            wrap = (lambda c: c) if images else (lambda c: tuple(np.mod(c, g)))
-            brute = [all(wrap(c) in held for c in itertools.product(*map(range, a, b + 1))) for a, b in zip(lo, hi)]
+            wrapped = periodic | (not images)
+            brute = [all(tuple(np.where(wrapped, np.mod(c, g), c)) in held
+                         for c in itertools.product(*map(range, a, b + 1))) for a, b in zip(lo, hi)]
             got = region.boxes_held(lo, hi)
             assert got.sum() > 50 and np.array_equal(got, brute), (dim, kind)
 
