@@ -24,7 +24,9 @@ from .scheme import SharedScheme
 
 #: Held sets of the schemes that run across ranks.
 HELD = {"dtfe": HeldDTFE, "sph": HeldSPH}
-_MARGIN = 1.0        # first drift margin of a halo, in mean spacings
+#: First drift margin of a halo, in mean spacings (the 50k tube of configs/sod_3d.yaml on 2 ranks to t = 0.05:
+#: DTFE 84, 64 and 67 s with 1, 2 and 3; SPH 49 and 53 s with 1 and 2; docs/parallel.md §9).
+_MARGIN = {"dtfe": 2.0, "sph": 1.0}
 _MAX_ATTEMPTS = 6    # halo rebuilds within one step
 
 
@@ -61,7 +63,7 @@ class DistributedIntegrator:
         self.shared = SharedScheme(scheme)
         self.local = Integrator(self.shared, cfl, dt_min, dt_max, thermal=thermal, particle_sum=self._sum)
         self.dec = None
-        self.margin = _MARGIN
+        self.margin = _MARGIN[scheme.name]
         self._local = None   # (state key, local State, held index of every own particle)
         self._fresh = False  # no step done yet on the current held set
 
@@ -126,7 +128,7 @@ class DistributedIntegrator:
                 with halo_errors():
                     self.local.step(local, dt, t_new)
             except NotCertified:  # a new halo; a wider one if this one could not do a single step
-                self.margin += _MARGIN if self._fresh else 0.0
+                self.margin += _MARGIN[self.scheme.name] if self._fresh else 0.0
                 self._local = None
                 continue
             except FloatingPointError as exc:

@@ -32,8 +32,9 @@ def test_two_ranks_equal_the_serial_code(tmp_path):
     for case in ("random_3d", "random_2d", "lattice_3d"):
         assert summary[case]["imbalance"] < 1.01
         assert summary[case]["rounds"] <= 2
-    # a 2-rank slab spans the period along two axes: no image shells there (1.95 held per own point with them)
-    assert summary["random_3d"]["halo_points_per_particle"] < 1.6
+    # a 2-rank slab spans the period along two axes: no image shells there (1.68 held points per own particle;
+    # 3.25 with them)
+    assert summary["random_3d"]["halo_points_per_particle"] < 2.0
     for case in ("random_3d", "random_2d"):
         assert summary[case]["imbalance_after_move"] > 1.005 > summary[case]["imbalance_rebalanced"] - 0.005
     assert sorted(os.listdir(tmp_path / ".")) == ["snapshot_0000.0.hdf5", "snapshot_0000.1.hdf5", "summary.json"]
