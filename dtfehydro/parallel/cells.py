@@ -180,7 +180,8 @@ class Region:
         cells = self.coords(self.codes)
         if not len(cells):
             return np.zeros(self.dim, dtype=np.int64), np.zeros(1, dtype=np.int32), np.ones(self.dim, dtype=np.int64)
-        start, length = cells.min(axis=0), cells.max(axis=0) - cells.min(axis=0) + 1
+        start = cells.min(axis=0)
+        length = cells.max(axis=0) - start + 1
         wrapped = self.wrapped
         for k in np.flatnonzero(wrapped):
             occupied = np.unique(cells[:, k])

@@ -92,8 +92,7 @@ class LocalMesh:
     def vertex_images(self, rows):
         """Periodic images (K, D+1, D) int8 of the vertices of simplices ``rows`` (K,) of the last :meth:`tessellate` in
         the real box: the image of the point, and along the periodic axes the wrap of the simplex across the box."""
-        return _vertex_images(self._simplices, self._images, self._wrap, self.point_images, self.periodic,
-                              np.asarray(rows, dtype=np.int64))
+        return _vertex_images(self._simplices, self._images, self._wrap, self.point_images, self.periodic, rows)
 
     def spheres(self, rows):
         """Circumcentres (K, D) and circumradii (K,) of simplices ``rows`` (K,) of the last :meth:`tessellate`,

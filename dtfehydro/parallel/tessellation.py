@@ -272,8 +272,8 @@ def _certified(halo, region, n, comm, rings, want, moved, origin, home=None, mes
         centre = np.zeros(len(held) + len(mesh.dummies), dtype=bool)
         centre[:len(held)] = (halo.held["owner"][held] == comm.rank) & np.all(mesh.img == 0, axis=1)
         ring, last = _rings(centre, simp, rings)
-        need = ring > 0
-        bad, cen, rad = _uncertified(region, mesh.spheres(np.flatnonzero(need)), foreign[need], slack)
+        need = np.flatnonzero(ring > 0)
+        bad, cen, rad = _uncertified(region, mesh.spheres(need), foreign[need], slack)
         if int(comm.sum_int(np.int64(bad.sum()))) == 0:
             break
         if want is None:
@@ -282,8 +282,7 @@ def _certified(halo, region, n, comm, rings, want, moved, origin, home=None, mes
     else:
         raise ValueError(f"the halo could not be certified in {_MAX_ROUNDS} rounds (too few particles for "
                          f"{comm.size} ranks, or an extremely clustered set)")
-    rows = np.flatnonzero(need)
-    s, images, sring = _canonical_set(simp[rows], ring[rows], held, mesh.vertex_images(rows), halo,
+    s, images, sring = _canonical_set(simp[need], ring[need], held, mesh.vertex_images(need), halo,
                                       mesh.particle_noise, b, comm)
     complete = np.zeros(len(halo.held["ids"]), dtype=bool)
     complete[held[last[:len(held)]]] = True
