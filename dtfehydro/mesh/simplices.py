@@ -198,16 +198,24 @@ def _vertex_after(parts, imgs, a, b, d):
 @njit(cache=True, inline="always")
 def translate_is_certain(x, cen, rad, det, box, lo=-np.inf, hi=np.inf):
     """Is the translate of simplex x (D+1, D) chosen by its circumcentre cen (:func:`sphere_and_det`: radius
-    rad, det E) certainly the one :func:`translate_sphere` chooses? True when cen is farther from every box
-    face (and from the cuts lo, hi along x) than 1e3 eps (|x| + rad) rad^D / |det E| (eps: the unit roundoff),
-    a generous bound on the centre's rounding error, which grows as a simplex flattens."""
-    k, d = x.shape
+    rad, det E) certainly the one :func:`translate_sphere` chooses? :func:`centre_is_certain` with the size
+    |x_0| of the first vertex."""
+    size = 0.0
+    for q in range(x.shape[1]):
+        size = max(size, abs(x[0, q]))
+    return centre_is_certain(size, cen, rad, det, box, lo, hi)
+
+
+@njit(cache=True, inline="always")
+def centre_is_certain(size, cen, rad, det, box, lo=-np.inf, hi=np.inf):
+    """:func:`translate_is_certain` for a simplex whose first vertex has coordinates of magnitude at most
+    ``size``: True when cen is farther from every box face (and from the cuts lo, hi along x) than
+    1e3 eps (size + rad) rad^D / |det E| (eps: the unit roundoff), a generous bound on the centre's rounding
+    error, which grows as a simplex flattens."""
+    d = cen.shape[0]
     det = abs(det)
     if det == 0.0 or not np.isfinite(rad):
         return False
-    size = 0.0
-    for q in range(d):
-        size = max(size, abs(x[0, q]))
     err = 1e3 * 1.1102230246251565e-16 * (size + rad) * rad * rad * (rad if d == 3 else 1.0) / det
     ok = abs(cen[0] - lo) > err and abs(cen[0] - hi) > err
     for q in range(d):

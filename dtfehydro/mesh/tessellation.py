@@ -338,6 +338,20 @@ def _canonical_order(orig, img, simplices, n):
     return (*_gather(sorted_key, img.shape[1]), rows)
 
 
+def sort_vertex_keys(key):
+    """The canonical order of simplices given by their vertex keys (M, D+1) int64, particle * 3^D + image code
+    (each image component in -1..1 a base-3 digit + 1), sorted within each simplex: (rows, the keys in that
+    order); :func:`decode_vertex_keys` gives the simplices and images."""
+    m, k = key.shape
+    n = int(key[:, 0].max(initial=-1)) // 3 ** (k - 1) + 1
+    return _lexsort_rows(key, n, get_num_threads())
+
+
+def decode_vertex_keys(key, dim):
+    """(particles (M, D+1), images (M, D+1, D) int8) of simplices given by their vertex keys."""
+    return _gather(key, dim)
+
+
 def canonical_order(vertex_particles, vertex_images):
     """The canonical order of simplices given by their vertex particles (M, D+1) and images (M, D+1, D) in
     {-1, 0, 1}: (simplices, images, rows), rows the order of the input simplices (used by the distributed

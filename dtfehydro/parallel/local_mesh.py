@@ -19,7 +19,7 @@ a simplex wrapped across that face is real.
 import numpy as np
 from numba import njit
 
-from ..mesh.simplices import circumsphere
+from ..mesh.simplices import sphere_and_det
 from ..mesh.tessellator import Tessellator
 
 _DUMMY_SEED = 20030307  # the dummies' jitter (fixed: part of the algorithm)
@@ -95,8 +95,9 @@ class LocalMesh:
         return _vertex_images(self._simplices, self._images, self._wrap, self.point_images, self.periodic, rows)
 
     def spheres(self, rows):
-        """Circumcentres (K, D) and circumradii (K,) of simplices ``rows`` (K,) of the last :meth:`tessellate`,
-        from their connectivity coordinates in the real frame."""
+        """Circumcentres (K, D), circumradii (K,) and det E (K,) (:func:`~dtfehydro.mesh.simplices.sphere_and_det`)
+        of simplices ``rows`` (K,) of the last :meth:`tessellate`, from their connectivity coordinates in the
+        real frame."""
         return _circumspheres(self._real, self._simplices, self._images, self._wrap, self.side, rows)
 
 
@@ -133,11 +134,12 @@ def _vertex_images(simplices, images, wrap, point_images, periodic, rows):
 
 @njit(cache=True)
 def _circumspheres(real, simplices, images, wrap, side, rows):
-    """:func:`~dtfehydro.mesh.simplices.circumsphere` of simplices ``rows``, vertex a of simplex s at
+    """:func:`~dtfehydro.mesh.simplices.sphere_and_det` of simplices ``rows``, vertex a of simplex s at
     real[v] + (images[s, a] - wrap[v]) * side in the real frame (v = simplices[s, a])."""
     k, d = simplices.shape[1], real.shape[1]
     cen = np.empty((len(rows), d))
     rad = np.empty(len(rows))
+    det = np.empty(len(rows))
     x, cof = np.empty((k, d)), np.zeros((k, d))
     for r in range(len(rows)):
         s = rows[r]
@@ -145,5 +147,5 @@ def _circumspheres(real, simplices, images, wrap, side, rows):
             v = simplices[s, a]
             for q in range(d):
                 x[a, q] = real[v, q] + (images[s, a, q] - wrap[v, q]) * side[q]
-        rad[r] = circumsphere(x, cof, cen[r])
-    return cen, rad
+        rad[r], det[r] = sphere_and_det(x, cof, cen[r])
+    return cen, rad, det

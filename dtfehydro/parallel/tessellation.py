@@ -20,8 +20,8 @@ import numpy as np
 from numba import njit
 
 from ..mesh.ghosts import PERTURBATION
-from ..mesh.simplices import simplex_points, star_sum, translate_sphere, vertex_stars
-from ..mesh.tessellation import canonical_order
+from ..mesh.simplices import centre_is_certain, simplex_points, star_sum, translate_sphere, vertex_stars
+from ..mesh.tessellation import decode_vertex_keys, sort_vertex_keys
 from ..validation import check_duplicates, check_positions
 from .cells import Region, halo_level
 from .decomposition import check_rank_count
@@ -115,74 +115,89 @@ def _rings(centre, simp, rings):
     return ring, centre
 
 
-def _uncertified(region, spheres, foreign, slack):
-    """Among simplices with circumspheres (centres (M, D), radii (M,)), those not certified: (mask,
-    circumcentres, radii)."""
-    cen, rad = spheres
+def _uncertified(region, cen, rad, foreign, slack):
+    """Among simplices with circumspheres (centres (M, D), radii (M,)), those not certified: (mask, radii
+    capped at three box sides)."""
     rad = np.minimum(rad, 3.0 * float(region.box.max()))
     covered = region.covers(cen, rad * (1.0 + 1e-9) + slack)
-    return ~covered | foreign, cen, rad
+    return ~covered | foreign, rad
 
 
 @njit(cache=True)
-def _serial_translate(simplices, held, img, positions, noise, box):
-    """The translate the serial code keeps (circumcentre in the box) of simplices of points (held index
-    ``held``; ``img`` (M, D+1, D) the periodic image of each vertex), found from one translation-invariant
-    representative so that every rank chooses alike: the vertices sorted by (particle, image), the lowest at
-    image 0 (the held particles are sorted by id, so held indices order as the ids); its circumcentre's box is
-    then subtracted. Returns (held indices (M, D+1) int64, images (M, D+1, D) int8, whether some image is
-    beyond -1..1)."""
+def _serial_keys(simplices, held, img, positions, noise, box, spheres):
+    """The (particle, image) keys of the vertices of the translate the serial code keeps (circumcentre in
+    the box) of simplices of points (held index ``held``; ``img`` (M, D+1, D) the periodic image of each
+    vertex). Where the circumcentre at these images (``spheres``: centres, radii, det E) certainly gives the
+    same translate (:func:`~dtfehydro.mesh.simplices.centre_is_certain`, the vertex size bounded by
+    |centre| + radius), its box is subtracted from the images; otherwise the translate is found from one
+    translation-invariant representative so that every rank chooses alike: the vertices sorted by (particle,
+    image), the lowest at image 0 (the held particles are sorted by id, so held indices order as the ids),
+    its circumcentre's box then subtracted. Returns (keys (M, D+1) int64, particle * 3^D + image code as
+    :func:`~dtfehydro.mesh.tessellation.sort_vertex_keys` takes them, sorted within each simplex; whether
+    some image is beyond -1..1, which a key cannot hold)."""
     m, k = simplices.shape
     d = img.shape[2]
-    out_id = np.empty((m, k), dtype=np.int64)
-    out_img = np.empty((m, k, d), dtype=np.int8)
+    centres, radii, dets = spheres
+    keys = np.empty((m, k), dtype=np.int64)
     wide = False
     parts, imgs, order = np.empty(k, dtype=np.int64), np.empty((k, d), dtype=np.int64), np.empty(k, dtype=np.int64)
-    x, cof, cen = np.empty((k, d)), np.zeros((k, d)), np.empty(d)
+    x, cof, cen, shift = np.empty((k, d)), np.zeros((k, d)), np.empty(d), np.empty(d, dtype=np.int64)
     for s in range(m):
+        size = radii[s]
+        for q in range(d):
+            size = max(size, abs(centres[s, q]) + radii[s])
         for a in range(k):
             parts[a] = held[simplices[s, a]]
             for q in range(d):
                 imgs[a, q] = img[s, a, q]
-        translate_sphere(positions, noise, box, parts, imgs, order, x, cof, cen)
+        if centre_is_certain(size, centres[s], radii[s], dets[s], box):
+            for q in range(d):
+                shift[q] = np.int64(np.floor(centres[s, q] / box[q]))
+        else:
+            translate_sphere(positions, noise, box, parts, imgs, order, x, cof, cen)
+            for q in range(d):
+                shift[q] = np.int64(np.floor(cen[q] / box[q])) + imgs[order[0], q]
         for a in range(k):
-            out_id[s, a] = parts[order[a]]
-        for q in range(d):
-            shift = np.int64(np.floor(cen[q] / box[q]))
-            for a in range(k):
-                r = imgs[order[a], q] - imgs[order[0], q] - shift
+            code = 0
+            for q in range(d):
+                r = imgs[a, q] - shift[q]
                 wide |= r < -1 or r > 1
-                out_img[s, a, q] = r
-    return out_id, out_img, wide
+                code = code * 3 + r + 1
+            kv = parts[a] * 3**d + code
+            b = a - 1  # insertion sort of the D+1 keys
+            while b >= 0 and keys[s, b] > kv:
+                keys[s, b + 1] = keys[s, b]
+                b -= 1
+            keys[s, b + 1] = kv
+    return keys, wide
 
 
 @njit(cache=True)
-def _run_starts(s, images):
-    """Rows of sorted (s, images) that differ from the row before (the first row included)."""
-    m, k = s.shape
+def _run_starts(key):
+    """Rows of sorted keys (M, K) that differ from the row before (the first row included)."""
+    m, k = key.shape
     first = np.ones(m, dtype=np.bool_)
     for r in range(1, m):
         same = True
         for a in range(k):
-            same &= s[r, a] == s[r - 1, a]
-            for q in range(images.shape[2]):
-                same &= images[r, a, q] == images[r - 1, a, q]
+            same &= key[r, a] == key[r - 1, a]
         first[r] = not same
     return np.flatnonzero(first)
 
 
-def _canonical_set(simp, ring, held, img, halo, noise, box, comm):
+def _canonical_set(simp, ring, held, img, spheres, halo, noise, box, comm):
     """The needed simplices in the serial translate and canonical order, each once, as held indices (vertex
-    images ``img`` (M, D+1, D)); with their ring (1 where a vertex is owned by this rank)."""
-    vh, vimg, wide = _serial_translate(simp, held, img, halo.held["positions"], noise, box)
+    images ``img`` (M, D+1, D), circumspheres ``spheres`` at them); with their ring (1 where a vertex is owned
+    by this rank)."""
+    key, wide = _serial_keys(simp, held, img, halo.held["positions"], noise, box, spheres)
     comm.raise_together("a Delaunay simplex spans more than the periodic box: too few particles for this box"
                         if wide else None)
-    s, images, rows = canonical_order(vh, vimg)
-    starts = _run_starts(s, images)
+    rows, key = sort_vertex_keys(key)
+    starts = _run_starts(key)
     ring = np.minimum.reduceat(ring[rows], starts) if len(starts) else ring[:0]
-    s = s[starts]
+    s, images = decode_vertex_keys(key[starts], len(box))
     ring = np.where(np.any(halo.held["owner"][s] == comm.rank, axis=1), 1, np.maximum(ring, 2)).astype(np.int8)
-    return s, images[starts], ring
+    return s, images, ring
 
 
 class NotCertified(RuntimeError):
@@ -273,16 +288,17 @@ def _certified(halo, region, n, comm, rings, want, moved, origin, home=None, mes
         centre[:len(held)] = (halo.held["owner"][held] == comm.rank) & np.all(mesh.img == 0, axis=1)
         ring, last = _rings(centre, simp, rings)
         need = np.flatnonzero(ring > 0)
-        bad, cen, rad = _uncertified(region, mesh.spheres(need), foreign[need], slack)
+        spheres = mesh.spheres(need)
+        bad, rad = _uncertified(region, spheres[0], spheres[1], foreign[need], slack)
         if int(comm.sum_int(np.int64(bad.sum()))) == 0:
             break
         if want is None:
             raise NotCertified("the held particles moved too far for their halo")
-        want = region.box_codes(*region.ball_boxes(cen[bad], _GROW * rad[bad] + region.width.max()))
+        want = region.box_codes(*region.ball_boxes(spheres[0][bad], _GROW * rad[bad] + region.width.max()))
     else:
         raise ValueError(f"the halo could not be certified in {_MAX_ROUNDS} rounds (too few particles for "
                          f"{comm.size} ranks, or an extremely clustered set)")
-    s, images, sring = _canonical_set(simp[need], ring[need], held, mesh.vertex_images(need), halo,
+    s, images, sring = _canonical_set(simp[need], ring[need], held, mesh.vertex_images(need), spheres, halo,
                                       mesh.particle_noise, b, comm)
     complete = np.zeros(len(halo.held["ids"]), dtype=bool)
     complete[held[last[:len(held)]]] = True

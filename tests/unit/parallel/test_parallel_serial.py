@@ -21,7 +21,7 @@ from dtfehydro.parallel.migration import distribute
 from dtfehydro.parallel.noise import perturbation_rows
 from dtfehydro.parallel.reductions import index_sum, ordered_sum
 from dtfehydro.parallel.sph import distributed_sph_density
-from dtfehydro.parallel.tessellation import REACH, distributed_delaunay, moved_tessellation
+from dtfehydro.parallel.tessellation import REACH, _serial_keys, distributed_delaunay, moved_tessellation
 
 
 class AllParticlesHere(SerialComm):
@@ -155,3 +155,29 @@ def test_a_serial_run_never_imports_mpi4py():
                                                                           "PMIX_RANK", "DTFEHYDRO_MPI")}
     subprocess.run([sys.executable, "-c", code], check=True, env=env, timeout=120)
     assert type(world(use_mpi=False)).__name__ == "SerialComm"
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_the_circumcentre_translate_is_the_representative_one(dim):
+    """The serial translate of every real simplex of a held set, given at a random translate (images shifted
+    by -1..1 boxes), taken from its circumcentre there where that is certain, equals the one found from its
+    translation-invariant representative (forced for every simplex by det E = 0) and the one of the
+    unshifted simplex."""
+    rng = np.random.default_rng(11 + dim)
+    n, box = 3000, np.array([1.0, 1.3, 0.8][:dim])
+    x = rng.random((n, dim)) * box
+    comm = SerialComm()
+    parts, dec = distribute({"ids": np.arange(n), "positions": x}, box, comm)
+    tess = distributed_delaunay(parts, box, dec, comm)
+    mesh = tess.mesh
+    simp, foreign = mesh.tessellate(tess.positions)
+    rows = np.flatnonzero(~foreign)
+    cen, rad, det = mesh.spheres(rows)
+    img = mesh.vertex_images(rows)
+    shift = rng.integers(-1, 2, size=(len(rows), dim))
+    cases = [(img, (cen, rad, det)), (img + shift[:, None, :].astype(np.int8), (cen + shift * box, rad, det)),
+             (img + shift[:, None, :].astype(np.int8), (cen + shift * box, rad, np.zeros_like(det)))]
+    got = [_serial_keys(simp[rows], mesh.held, i, tess.positions, mesh.particle_noise, box, spheres)
+           for i, spheres in cases]
+    assert not any(wide for _, wide in got)
+    assert np.array_equal(got[1][0], got[0][0]) and np.array_equal(got[2][0], got[0][0])
