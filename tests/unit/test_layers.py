@@ -20,6 +20,7 @@ LAYERS = [
     {"bench"},
     {"precompile"},
     {"cli", "__init__"},
+    {"__main__"},
 ]
 LAYER = {name: k for k, names in enumerate(LAYERS) for name in names}
 

@@ -18,8 +18,9 @@ COMMANDS = ["run", "restart", "sod-compare", "density", "compare", "ics", "ics s
 
 
 def _cli(*args):
-    """The command in a process of its own: its real exit code and output (bad input, tracebacks)."""
-    return subprocess.run([sys.executable, "-m", "dtfehydro.cli", *args], capture_output=True, text=True)
+    """The command in a process of its own (``python -m dtfehydro``): its real exit code and output (bad input,
+    tracebacks)."""
+    return subprocess.run([sys.executable, "-m", "dtfehydro", *args], capture_output=True, text=True)
 
 
 @pytest.fixture
