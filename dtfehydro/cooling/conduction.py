@@ -88,26 +88,31 @@ class ThermalConduction:
         i, j, G = scheme.conductances(geo)
         return pair_exchange(i, j, G, self.chi(u), u)
 
-    def substeps(self, scheme, geo, m, u, dt):
+    def substeps(self, scheme, geo, m, u, dt, minimum=np.min):
         """Number of explicit sub-steps for dt: dt / n <= courant min_i m_i / sum_j G_ij chi_ij."""
-        return self._substeps(m, self.exchange(scheme, geo, u)[1], dt)
+        return self._substeps(m, self.exchange(scheme, geo, u)[1], dt, minimum)
 
-    def _substeps(self, m, stiffness, dt):
-        limit = self.courant * float(np.min(m / stiffness)) if np.any(stiffness > 0) else np.inf
+    def _substeps(self, m, stiffness, dt, minimum):
+        with np.errstate(divide="ignore"):  # a particle without conducting pairs sets no limit
+            limit = self.courant * float(minimum(m / stiffness))
         return max(1, int(np.ceil(dt / limit)))
 
-    def apply(self, scheme, geo, m, u, dt):
+    def apply(self, scheme, geo, m, u, dt, minimum=np.min, refresh=None):
         """u after conducting for dt at fixed positions, in :meth:`substeps` equal explicit steps (the stiffness
-        is summed once, from the energies at the start)."""
+        is summed once, from the energies at the start). On a rank of a distributed run ``minimum`` is the
+        minimum over every rank's particles and ``refresh`` gives the halo copies their owners' energies after
+        every sub-step, so that the rank's own particles follow the serial operations (docs/parallel.md §8)."""
         i, j, G = scheme.conductances(geo)
         coef = _pair_coefficients(i, j, G, self.chi(u))
-        n = self._substeps(m, _pair_sum(i, j, coef, coef, len(u)), dt)
+        n = self._substeps(m, _pair_sum(i, j, coef, coef, len(u)), dt, minimum)
         h = dt / n
         for k in range(n):
             if k:
                 coef = _pair_coefficients(i, j, G, self.chi(u))
             flux = coef * (u[j] - u[i])
             u = u + _pair_sum(i, j, flux, -flux, len(u)) * (h / m)
+            if refresh is not None:
+                u = refresh(u)
         return u
 
 

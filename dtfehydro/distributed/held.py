@@ -49,6 +49,10 @@ class _Held:
         """Held positions (H, D) when the halo was imported."""
         return self.origin
 
+    def own_minimum(self, values):
+        """The minimum over every rank's own particles of held values (H,)."""
+        return float(self.comm.min(np.float64(np.min(values[self.own], initial=np.inf))))
+
     def particle_sum(self, values):
         """The serial code's :func:`~dtfehydro.parallel.reductions.index_sum` of every rank's own values (from
         held values (H,)): the ordered sum in increasing id."""

@@ -20,7 +20,7 @@ from ..integrator import Integrator, State
 from ..parallel.migration import distribute, rebalance
 from ..parallel.tessellation import NotCertified
 from .held import HeldDTFE, HeldSPH
-from .scheme import SharedScheme
+from .scheme import SharedConduction, SharedScheme
 
 #: Held sets of the schemes that run across ranks.
 HELD = {"dtfe": HeldDTFE, "sph": HeldSPH}
@@ -53,15 +53,17 @@ class DistributedIntegrator:
         The serial scheme (``dtfe``).
     comm : communicator
     cfl, dt_min, dt_max, thermal, conduction
-        As for :class:`~dtfehydro.integrator.Integrator` (no thermal conduction across ranks yet).
+        As for :class:`~dtfehydro.integrator.Integrator`.
     """
 
     def __init__(self, scheme, comm, cfl=0.3, dt_min=1e-12, dt_max=np.inf, thermal=None, conduction=None):
-        problem = unsupported(scheme, conduction)
+        problem = unsupported(scheme)
         comm.raise_together(problem)
         self.scheme, self.comm = scheme, comm
         self.shared = SharedScheme(scheme)
-        self.local = Integrator(self.shared, cfl, dt_min, dt_max, thermal=thermal, particle_sum=self._sum)
+        shared_conduction = None if conduction is None else SharedConduction(conduction, self.shared)
+        self.local = Integrator(self.shared, cfl, dt_min, dt_max, thermal=thermal, conduction=shared_conduction,
+                                particle_sum=self._sum)
         self.dec = None
         self.margin = _MARGIN[scheme.name]
         self._local = None   # (state key, local State, held index of every own particle)
@@ -147,12 +149,10 @@ class DistributedIntegrator:
         return StepResult(self.shared.held.n_elements())
 
 
-def unsupported(scheme, conduction):
+def unsupported(scheme):
     """The one-line reason why a run cannot go across ranks, or None."""
     if scheme.name not in HELD:
         return f"the {scheme.name} scheme does not run on more than one rank yet (use {' or '.join(HELD)})"
-    if conduction is not None:
-        return "thermal conduction (Conduction section) does not run on more than one rank yet"
     if getattr(scheme, "flip_remap", 0.0) != 0.0:
         return "Hydro:flip_remap does not run on more than one rank yet"
     return None

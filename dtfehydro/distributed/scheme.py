@@ -1,5 +1,5 @@
-"""The serial hydro scheme on a rank's held particles, with every per-particle result refreshed on the halo
-copies from their owners.
+"""The serial hydro scheme and thermal conduction on a rank's held particles, with every per-particle result
+refreshed on the halo copies from their owners.
 
 The integrator (:class:`~dtfehydro.integrator.Integrator`, unchanged) drives this wrapper on the held
 particles. A result of the scheme (forces, energy rates, signal speeds, the evolved auxiliary fields, the
@@ -52,3 +52,16 @@ class SharedScheme:
         u = self._refresh(self.scheme.topology_changed(geo_old, geo_new, x_old, x_moved, m, u, aux))
         self._refresh_fields(geo_new, aux if aux is not None else {})
         return u
+
+
+class SharedConduction:
+    """A :class:`~dtfehydro.cooling.conduction.ThermalConduction` run on held particles: the number of sub-steps
+    from the minimum over every rank's own particles (the halo copies' partial pair sums are not theirs), the
+    halo copies' energies refreshed from their owners after every sub-step."""
+
+    def __init__(self, conduction, shared):
+        self.conduction, self.shared = conduction, shared
+
+    def apply(self, scheme, geo, m, u, dt):
+        held = self.shared.held
+        return self.conduction.apply(scheme, geo, m, u, dt, minimum=held.own_minimum, refresh=held.copies.refresh)

@@ -4,6 +4,7 @@ checkpoint written on 2 ranks and one written on 1 rank are the same particles a
 result on the other rank count; a rank killed mid-run stops the run (no hang) and leaves a valid checkpoint;
 a checkpoint of another code version is refused. Time-outs make a hang fail."""
 import os
+import pathlib
 import shutil
 import signal
 import subprocess
@@ -106,6 +107,25 @@ def test_dtfe_on_two_ranks_is_the_serial_run_and_restarts_on_the_other_rank_coun
 def test_sph_on_two_ranks_is_the_serial_run(tmp_path):
     _run(tmp_path, ["run", "CONFIG", "--output-dir", "one"], 1, "sph")
     _run(tmp_path, ["run", "CONFIG", "--output-dir", "two"], 2, "sph")
+    _assert_same_run(tmp_path / "one", tmp_path / "two")
+
+
+ISM = ["-P", "InitialConditions:parameters:glass_n:1500", "-P", "InitialConditions:parameters:glass_tiles:1",
+       "-P", "InitialConditions:parameters:glass_file:null", "-P", "TimeIntegration:time_end:1 Myr",
+       "-P", "Snapshots:delta_time:1 Myr", "-P", "Statistics:delta_time:0.25 Myr", "-P", "Restarts:delta_time:10 Myr",
+       "-P", "Conduction:kappa_floor:4e10"]
+
+
+@pytest.mark.parametrize("scheme", ["sph", "dtfe"])
+def test_the_case_study_with_conduction_on_two_ranks_is_the_serial_run(tmp_path, scheme):
+    """configs/ism_two_phase.yaml (DM72 cooling, photoelectric heating, thermal conduction), 1500 particles to
+    1 Myr: 2 ranks give the serial run bitwise. The conductivity floor 4e10 makes three conduction sub-steps per
+    half step (with the config's 2.5e9 there is one), so the refresh of the halo energies between sub-steps is
+    tested: without it the 2-rank DTFE temperatures differ by up to 9 K after 2 Myr."""
+    config = str(pathlib.Path(__file__).resolve().parents[3] / "configs" / "ism_two_phase.yaml")
+    args = ["run", config, "-P", f"Hydro:scheme:{scheme}"] + ISM
+    _run(tmp_path, args + ["--output-dir", "one"], 1)
+    _run(tmp_path, args + ["--output-dir", "two"], 2)
     _assert_same_run(tmp_path / "one", tmp_path / "two")
 
 
