@@ -52,8 +52,9 @@ _UNKNOWN = np.finfo(np.float64).max     # threshold before k candidates are know
 _R = STENCIL          # offset of the per-axis tables
 
 
-def knn(pos, box, k):
-    """Distances and indices of the k nearest particles of every particle, itself included.
+def knn(pos, box, k, query=None):
+    """Distances and indices of the k nearest particles of every particle (or of the ``query`` ones), itself
+    included.
 
     Parameters
     ----------
@@ -63,29 +64,34 @@ def knn(pos, box, k):
         Periodic box sides, or None for an open set.
     k : int
         Neighbours per particle, 1 <= k <= N.
+    query : ndarray (N,) bool, optional
+        The particles whose rows are wanted (default all); the others are searched for as neighbours only.
 
     Returns
     -------
-    dist : ndarray (N, k) float64
-        Distances, ascending along each row (column 0 is the particle itself, at 0).
-    idx : ndarray (N, k) int64
+    dist : ndarray (Q, k) float64
+        Distances, ascending along each row (column 0 is the particle itself, at 0), of the Q queried
+        particles in index order (Q = N by default); every row is the one of the full query.
+    idx : ndarray (Q, k) int64
         The neighbours' indices.
     """
     pos = np.ascontiguousarray(pos, dtype=np.float64)
     n, dim = pos.shape
     if not 1 <= k <= n:
         raise ValueError(f"k must be in [1, N = {n}], got {k}")
+    want = np.ones(n, dtype=np.bool_) if query is None else np.ascontiguousarray(query, dtype=np.bool_)
     grid = _Grid(pos, box)
     if grid.cost() > MAX_GRID_COST:
-        dist, idx = cKDTree(pos, boxsize=box).query(pos, k=k, workers=-1)
-        return dist.reshape(n, k), idx.reshape(n, k).astype(np.int64, copy=False)
+        q = int(np.count_nonzero(want))
+        dist, idx = cKDTree(pos, boxsize=box).query(pos[want], k=k, workers=-1)
+        return dist.reshape(q, k), idx.reshape(q, k).astype(np.int64, copy=False)
     dist = np.empty((n, k))
     idx = np.empty((n, k), dtype=np.int64)
     off, lb2, sub, in_stencil, reach = _stencil(grid.ncell, grid.cs, grid.slack, grid.periodic, STENCIL)
     _knn_grid(grid.xs, grid.order, grid.cells, grid.cell_start, grid.ncell, grid.cs, grid.origin,
               grid.periodic, grid.box, grid.slack, off, lb2, sub, in_stencil, reach, grid.stencil_bound2(STENCIL),
-              k, dist, idx)
-    return dist, idx
+              k, want, dist, idx)
+    return (dist, idx) if query is None else (dist[want], idx[want])
 
 
 def grid_cost(pos, box):
@@ -461,7 +467,7 @@ def _shells(q, xs, order, cells, cell_start, ncell, cs, origin, periodic, box, s
 
 @njit(cache=True, parallel=True)
 def _knn_grid(xs, order, cells, cell_start, ncell, cs, origin, periodic, box, slack, off, lb2, sub, in_stencil,
-              reach, stencil_bound2, k, dist, idx):
+              reach, stencil_bound2, k, want, dist, idx):
     n = xs.shape[0]
     nchunk = (n + _CHUNK - 1) // _CHUNK
     for ch in prange(nchunk):
@@ -478,10 +484,12 @@ def _knn_grid(xs, order, cells, cell_start, ncell, cs, origin, periodic, box, sl
         sj = np.empty(k, dtype=np.int64)
         guess = _UNKNOWN
         for q in range(ch * _CHUNK, min(n, (ch + 1) * _CHUNK)):
+            i = order[q]
+            if not want[i]:
+                continue
             _search(q, xs, order, cells, cell_start, ncell, cs, origin, periodic, box, slack, off, lb2, sub,
                     in_stencil, reach, stencil_bound2, k, bd, bj, st, tt, lo, hi, u, gtab, ctab, sd, sj, guess)
             guess = _GUESS * bd[k - 1]                   # the previous particle's k-th r^2, enlarged
-            i = order[q]
             for t in range(k):
                 dist[i, t] = math.sqrt(bd[t])
                 idx[i, t] = bj[t]

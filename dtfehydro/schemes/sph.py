@@ -285,15 +285,18 @@ class SPHScheme(HydroScheme):
         rho, h, neighbours = hk89_density(x, m, box, neighbour_number(x.shape[1], self.n_neighbours))
         return self.geometry_of(x, m, box, rho, h, neighbours)
 
-    def geometry_of(self, x, m, box, rho, h, neighbours):
+    def geometry_of(self, x, m, box, rho, h, neighbours, keep=None):
         """The pair geometry of given HK89 densities, smoothing lengths and k-NN lists (N, N_s) (a rank of a
         distributed run gives the lists of its held particles; an entry < 0, a particle it does not hold,
-        makes no pair)."""
+        makes no pair; ``keep`` (N,) bool, its own particles: only the pairs with an end among them, in the
+        same order)."""
         # one array type for the kernels whatever the caller holds (a view, a read-only broadcast): one compilation
         m, neighbours = np.require(m, np.float64, ("C", "W")), np.require(neighbours, np.int64, "C")
         rows, cols = np.nonzero(_run(_owned_neighbours, neighbours.size, neighbours))
         pair_i, pair_j = rows.astype(np.int64), neighbours[rows, cols].astype(np.int64)
         held = pair_j >= 0
+        if keep is not None:
+            held &= keep[pair_i] | keep[np.maximum(pair_j, 0)]
         pair_i, pair_j = pair_i[held], pair_j[held]
         periodic = box is not None
         boxv = np.ones(x.shape[1]) if box is None else np.broadcast_to(np.asarray(box, np.float64), (x.shape[1],))

@@ -85,6 +85,19 @@ def test_knn_falls_back_to_ckdtree_for_strong_clustering():
     assert all(np.array_equal(a, b) for a, b in zip(knn(x, np.ones(3), 41), ckdtree_knn(x, np.ones(3), 41)))
 
 
+@pytest.mark.parametrize("clump", [False, True])
+def test_knn_of_queried_particles_are_their_rows_of_the_full_query(clump):
+    """The rows of a subset of the particles (a rank's own ones among its held ones) are the rows of the full
+    query, bitwise, on the grid and on the cKDTree path of clustered sets."""
+    rng = np.random.default_rng(17 + clump)
+    box = np.array([1.0, 1.3, 0.9])
+    x = clustered(rng, 6000, 3, box) if clump else rng.random((6000, 3)) * box
+    assert (grid_cost(x, box) > neighbours.MAX_GRID_COST) == clump
+    query = rng.random(len(x)) < 0.3
+    for full, part in zip(knn(x, box, 41), knn(x, box, 41, query=query)):
+        assert np.array_equal(part, full[query])
+
+
 def test_knn_ties_are_broken_by_index():
     """On a perfect periodic lattice every row is the k smallest (r^2, j) in lexicographic order."""
     g = np.arange(6) + 0.5
