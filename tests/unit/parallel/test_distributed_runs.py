@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 import dtfehydro
+from dtfehydro.ics.glass import glass_positions
 from dtfehydro.io import checkpoint as ckpt
 from dtfehydro.io.snapshot import read_snapshot
 
@@ -111,19 +112,28 @@ def test_sph_on_two_ranks_is_the_serial_run(tmp_path):
 
 
 ISM = ["-P", "InitialConditions:parameters:glass_n:1500", "-P", "InitialConditions:parameters:glass_tiles:1",
-       "-P", "InitialConditions:parameters:glass_file:null", "-P", "TimeIntegration:time_end:1 Myr",
+       "-P", "TimeIntegration:time_end:1 Myr",
        "-P", "Snapshots:delta_time:1 Myr", "-P", "Statistics:delta_time:0.25 Myr", "-P", "Restarts:delta_time:10 Myr",
        "-P", "Conduction:kappa_floor:4e10"]
 
 
+@pytest.fixture(scope="module")
+def ism_glass(tmp_path_factory):
+    """A 1500-particle glass file, relaxed once for every run of the module."""
+    path = str(tmp_path_factory.mktemp("glass") / "glass_3d_1500.hdf5")
+    glass_positions(1500, 3, 0, path)
+    return path
+
+
 @pytest.mark.parametrize("scheme", ["sph", "dtfe"])
-def test_the_case_study_with_conduction_on_two_ranks_is_the_serial_run(tmp_path, scheme):
+def test_the_case_study_with_conduction_on_two_ranks_is_the_serial_run(tmp_path, scheme, ism_glass):
     """configs/ism_two_phase.yaml (DM72 cooling, photoelectric heating, thermal conduction), 1500 particles to
     1 Myr: 2 ranks give the serial run bitwise. The conductivity floor 4e10 makes three conduction sub-steps per
     half step (with the config's 2.5e9 there is one), so the refresh of the halo energies between sub-steps is
     tested: without it the 2-rank DTFE temperatures differ by up to 9 K after 2 Myr."""
     config = str(pathlib.Path(__file__).resolve().parents[3] / "configs" / "ism_two_phase.yaml")
-    args = ["run", config, "-P", f"Hydro:scheme:{scheme}"] + ISM
+    args = ["run", config, "-P", f"Hydro:scheme:{scheme}",
+            "-P", f"InitialConditions:parameters:glass_file:{ism_glass}"] + ISM
     _run(tmp_path, args + ["--output-dir", "one"], 1)
     _run(tmp_path, args + ["--output-dir", "two"], 2)
     _assert_same_run(tmp_path / "one", tmp_path / "two")
