@@ -1,7 +1,7 @@
 """A rank's held particles for one scheme: its own particles and the halo they need, the certified geometry
 of the serial scheme on them, and the refresh of halo copies from their owners.
 
-DTFE: the certified simplices around the own particles (ring 1, :func:`~dtfehydro.parallel.tessellation.
+DTFE and VPH: the certified simplices around the own particles (ring 1, :func:`~dtfehydro.parallel.tessellation.
 distributed_delaunay`) as a :class:`~dtfehydro.mesh.tessellation.Tessellation` of the held particles, in the
 serial canonical order, so the scheme's star sums repeat the serial operations for every own particle.
 After the drift the same held set is triangulated again at the new positions
@@ -59,12 +59,12 @@ class _Held:
         return ordered_sum(values[self.own], self.ids[self.own], self.comm)
 
 
-class HeldDTFE(_Held):
-    """The held particles of one rank for the DTFE scheme.
+class HeldTessellation(_Held):
+    """The held particles of one rank for the tessellation schemes (DTFE and VPH).
 
     Parameters
     ----------
-    scheme : DTFEScheme
+    scheme : DTFEScheme or VPHScheme
         The serial scheme.
     particles : dict
         This rank's ``ids`` and ``positions`` (after migration).
@@ -83,14 +83,18 @@ class HeldDTFE(_Held):
 
     def geometry(self, x, m):
         """The scheme's geometry of the held particles at positions x (H, D), exact for the own particles,
-        with W_i and rho_i of the halo copies from their owners (collective). The first call is at the
-        positions of the import; later ones re-certify the same particles at moved positions."""
+        with the volumes (DTFE: the star volumes W_i; VPH: the Voronoi cells V_i) and rho_i of the halo copies
+        from their owners (collective). The first call is at the positions of the import; later ones
+        re-certify the same particles at moved positions."""
         if self._moved:
             self.tess = moved_tessellation(self.tess, x, self.comm)
         self._moved = True
         t = self.tess
         geo = self.scheme.geometry_of(Tessellation(t.dim, len(t.ids), t.box, t.simplices, t.images, x), x, m)
-        geo.W, geo.density = self.copies.refresh(geo.W, geo.density)
+        if self.scheme.name == "vph":
+            geo.faces.volumes, geo.density = self.copies.refresh(geo.faces.volumes, geo.density)
+        else:
+            geo.W, geo.density = self.copies.refresh(geo.W, geo.density)
         geo.particle_sum = self.particle_sum
         geo.halo_values = self.copies.refresh
         return geo
@@ -101,7 +105,7 @@ class HeldDTFE(_Held):
 
 
 class HeldSPH(_Held):
-    """The held particles of one rank for the SPH scheme; parameters as :class:`HeldDTFE`."""
+    """The held particles of one rank for the SPH scheme; parameters as :class:`HeldTessellation`."""
 
     def __init__(self, scheme, particles, box, dec, comm, margin):
         self.scheme, self.box = scheme, np.asarray(box, dtype=np.float64)

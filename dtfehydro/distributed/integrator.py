@@ -19,14 +19,14 @@ import numpy as np
 from ..integrator import Integrator, State
 from ..parallel.migration import distribute, rebalance
 from ..parallel.tessellation import NotCertified
-from .held import HeldDTFE, HeldSPH
+from .held import HeldSPH, HeldTessellation
 from .scheme import SharedConduction, SharedScheme
 
 #: Held sets of the schemes that run across ranks.
-HELD = {"dtfe": HeldDTFE, "sph": HeldSPH}
+HELD = {"dtfe": HeldTessellation, "vph": HeldTessellation, "sph": HeldSPH}
 #: First drift margin of a halo, in mean spacings (the 50k tube of configs/sod_3d.yaml on 2 ranks to t = 0.05:
-#: DTFE 84, 64 and 67 s with 1, 2 and 3; SPH 49 and 53 s with 1 and 2; docs/parallel.md §9).
-_MARGIN = {"dtfe": 2.0, "sph": 1.0}
+#: DTFE 84, 64 and 67 s with 1, 2 and 3; SPH 49 and 53 s with 1 and 2; docs/parallel.md §9; VPH as DTFE).
+_MARGIN = {"dtfe": 2.0, "vph": 2.0, "sph": 1.0}
 _MAX_ATTEMPTS = 6    # halo rebuilds within one step
 
 

@@ -100,7 +100,11 @@ class VPHScheme(HydroScheme):
 
     def geometry(self, x, m, box):
         """Re-triangulate; Voronoi faces, volumes and densities."""
-        tess = self.tessellator(x, box)
+        return self.geometry_of(self.tessellator(x, box), x, m)
+
+    def geometry_of(self, tess, x, m):
+        """Voronoi faces, volumes and densities of a given tessellation of x (a rank of a distributed run gives
+        the certified simplices around its particles, in the serial canonical order)."""
         faces = VoronoiFaces.of(tess, x, moments=self.noise.kappa > 0.0)
         return VPHGeometry(tess, faces, m / faces.volumes)
 

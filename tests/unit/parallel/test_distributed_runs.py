@@ -1,5 +1,5 @@
 """Runs on two MPI ranks against the serial run (docs/parallel.md §8): ``mpiexec -n 2 dtfehydro run`` gives the
-serial final positions, velocities, energies and statistics bitwise, for the DTFE and SPH schemes; a
+serial final positions, velocities, energies and statistics bitwise, for the DTFE, SPH and VPH schemes; a
 checkpoint written on 2 ranks and one written on 1 rank are the same particles and continue to the same
 result on the other rank count; a rank killed mid-run stops the run (no hang) and leaves a valid checkpoint;
 a checkpoint of another code version is refused. Time-outs make a hang fail."""
@@ -105,9 +105,10 @@ def test_dtfe_on_two_ranks_is_the_serial_run_and_restarts_on_the_other_rank_coun
     assert len(errors) == 1 and "written by dtfehydro 0.0.1, this is" in errors[0], res.stderr
 
 
-def test_sph_on_two_ranks_is_the_serial_run(tmp_path):
-    _run(tmp_path, ["run", "CONFIG", "--output-dir", "one"], 1, "sph")
-    _run(tmp_path, ["run", "CONFIG", "--output-dir", "two"], 2, "sph")
+@pytest.mark.parametrize("scheme", ["sph", "vph"])
+def test_the_other_schemes_on_two_ranks_are_the_serial_run(tmp_path, scheme):
+    _run(tmp_path, ["run", "CONFIG", "--output-dir", "one"], 1, scheme)
+    _run(tmp_path, ["run", "CONFIG", "--output-dir", "two"], 2, scheme)
     _assert_same_run(tmp_path / "one", tmp_path / "two")
 
 
