@@ -31,7 +31,7 @@ from ..parallel.reductions import ordered_sum
 from ..parallel.sph import support_error
 from ..parallel.tessellation import REACH, NotCertified, distributed_delaunay, moved_tessellation
 
-_UNIT_BALL = {2: math.pi, 3: 4.0 * math.pi / 3.0}
+_UNIT_BALL = {1: 2.0, 2: math.pi, 3: 4.0 * math.pi / 3.0}
 
 
 class _Held:
@@ -78,6 +78,9 @@ class HeldTessellation(_Held):
 
     def __init__(self, scheme, particles, box, dec, comm, margin):
         self.scheme = scheme
+        if len(box) not in REACH:  # the same box on every rank: all raise together
+            raise ValueError(f"the {scheme.name} scheme runs on more than one rank in 2D and 3D, not in {len(box)}D "
+                             f"(run it on one rank)")
         self.tess = distributed_delaunay(particles, box, dec, comm, rings=1, reach=REACH[len(box)] + margin)
         self._start(self.tess.ids, self.tess.owner, self.tess.origin, comm)
 

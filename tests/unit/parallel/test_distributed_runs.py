@@ -112,6 +112,22 @@ def test_the_other_schemes_on_two_ranks_are_the_serial_run(tmp_path, scheme):
     _assert_same_run(tmp_path / "one", tmp_path / "two")
 
 
+def test_in_one_dimension_sph_runs_on_two_ranks_and_dtfe_says_why_not(tmp_path):
+    """configs/sod_1d.yaml (200 particles): SPH on 2 ranks is the serial run bitwise; DTFE, whose distributed
+    tessellation is 2D and 3D only, exits 2 with one line."""
+    config = str(pathlib.Path(__file__).resolve().parents[3] / "configs" / "sod_1d.yaml")
+    args = ["run", config, "-P", "InitialConditions:parameters:n:200", "-P", "TimeIntegration:time_end:0.05",
+            "-P", "Snapshots:delta_time:0.05", "-P", "Analysis:sod_compare:false"]
+    _run(tmp_path, args + ["-P", "Hydro:scheme:sph", "--output-dir", "one"], 1)
+    _run(tmp_path, args + ["-P", "Hydro:scheme:sph", "--output-dir", "two"], 2)
+    _assert_same_run(tmp_path / "one", tmp_path / "two")
+    res = subprocess.run([MPIEXEC, "-n", "2"] + CLI + args + ["--output-dir", "dtfe"], capture_output=True,
+                         text=True, timeout=TIMEOUT, env=ENV, cwd=tmp_path)
+    assert res.returncode == 2
+    assert res.stderr.splitlines() == ["dtfehydro: error: the dtfe scheme runs on more than one rank in 2D and 3D, "
+                                       "not in 1D (run it on one rank)"], res.stderr
+
+
 ISM = ["-P", "InitialConditions:parameters:glass_n:1500", "-P", "InitialConditions:parameters:glass_tiles:1",
        "-P", "TimeIntegration:time_end:1 Myr",
        "-P", "Snapshots:delta_time:1 Myr", "-P", "Statistics:delta_time:0.25 Myr", "-P", "Restarts:delta_time:10 Myr",
