@@ -153,6 +153,4 @@ def unsupported(scheme):
     """The one-line reason why a run cannot go across ranks, or None."""
     if scheme.name not in HELD:
         return f"the {scheme.name} scheme does not run on more than one rank yet (use {' or '.join(HELD)})"
-    if getattr(scheme, "flip_remap", 0.0) != 0.0:
-        return "Hydro:flip_remap does not run on more than one rank yet"
     return None

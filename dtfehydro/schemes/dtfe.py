@@ -272,14 +272,12 @@ class DTFEScheme(HydroScheme):
             return u
         ratio = geo_new.W / W_old
         changed = np.abs(ratio - 1.0) > 1e-10
-        if not changed.any():
+        scaled = np.where(changed, u * np.clip(ratio ** self.flip_remap, 0.5, 2.0), 0.0)
+        # the totals over the changed particles are sums over all of them (ordered, so across ranks too)
+        before, after = geo_new.total(np.where(changed, m * u, 0.0)), geo_new.total(m * scaled)
+        if after == 0.0:  # nothing changed anywhere
             return u
-        scaled = u[changed] * np.clip(ratio[changed] ** self.flip_remap, 0.5, 2.0)
-        e = m[changed]
-        eps = float(np.sum(e * u[changed])) / float(np.sum(e * scaled)) - 1.0
-        out = u.copy()
-        out[changed] = scaled * (1.0 + eps)
-        return out
+        return np.where(changed, scaled * (1.0 + (before / after - 1.0)), u)
 
     def viscous_pressure(self, geo, u, v, switch=None):
         """q_m >= 0 on compressing simplices (von Neumann-Richtmyer + linear term), zero elsewhere.

@@ -1,5 +1,6 @@
 """Runs on two MPI ranks against the serial run (docs/parallel.md §8): ``mpiexec -n 2 dtfehydro run`` gives the
-serial final positions, velocities, energies and statistics bitwise, for the DTFE, SPH and VPH schemes; a
+serial final positions, velocities, energies and statistics bitwise, for the DTFE, SPH and VPH schemes (and
+DTFE's flip remap, thermal conduction, 1D SPH); a
 checkpoint written on 2 ranks and one written on 1 rank are the same particles and continue to the same
 result on the other rank count; a rank killed mid-run stops the run (no hang) and leaves a valid checkpoint;
 a checkpoint of another code version is refused. Time-outs make a hang fail."""
@@ -105,10 +106,15 @@ def test_dtfe_on_two_ranks_is_the_serial_run_and_restarts_on_the_other_rank_coun
     assert len(errors) == 1 and "written by dtfehydro 0.0.1, this is" in errors[0], res.stderr
 
 
-@pytest.mark.parametrize("scheme", ["sph", "vph"])
-def test_the_other_schemes_on_two_ranks_are_the_serial_run(tmp_path, scheme):
-    _run(tmp_path, ["run", "CONFIG", "--output-dir", "one"], 1, scheme)
-    _run(tmp_path, ["run", "CONFIG", "--output-dir", "two"], 2, scheme)
+#: The pressure-keeping remap at flips, alone: a flow (u uniform, so the DTFE pressures differ) that flips.
+REMAP = ["-P", "Hydro:flip_remap:1.0", "-P", "Hydro:flip_relaxation:0", "-P",
+         "InitialConditions:parameters:thermal:specific_energy"]
+
+
+@pytest.mark.parametrize("scheme,options", [("sph", []), ("vph", []), ("dtfe", REMAP)])
+def test_the_other_schemes_and_options_on_two_ranks_are_the_serial_run(tmp_path, scheme, options):
+    _run(tmp_path, ["run", "CONFIG", "--output-dir", "one"] + options, 1, scheme)
+    _run(tmp_path, ["run", "CONFIG", "--output-dir", "two"] + options, 2, scheme)
     _assert_same_run(tmp_path / "one", tmp_path / "two")
 
 
