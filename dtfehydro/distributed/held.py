@@ -136,9 +136,10 @@ class HeldSPH(_Held):
         region, halo, k = self.region, self.halo, self.nn + 1
         while True:
             pos = halo.held["positions"]
-            own = np.flatnonzero(halo.held["owner"] == self.comm.rank)
+            mine = halo.held["owner"] == self.comm.rank
+            own = np.flatnonzero(mine)
             if len(pos) >= k:
-                dist, idx = knn(pos, self.box, k, query=halo.held["owner"] == self.comm.rank)
+                dist, idx = knn(pos, self.box, k, query=mine)
                 support = 0.5 * (dist[:, k - 2] + dist[:, k - 1])
                 reach = np.maximum(dist[:, k - 1], float(self.comm.max(np.float64(support.max(initial=0.0)))))
                 ok = region.covers(pos[own], reach * (1.0 + 1e-12) + slack)
@@ -167,15 +168,14 @@ class HeldSPH(_Held):
         rows, lists, h = np.full((held, nn), -1, dtype=np.int64), np.zeros((held, nn)), np.zeros(held)
         rows[self.own], lists[self.own], h[self.own] = self.ids[idx[:, :nn]], dist[:, :nn], 0.5 * support
         rows, lists, h = self.copies.refresh(rows, lists, h)
+        mine = self.owner == self.comm.rank
         local = np.full((held, nn), -1, dtype=np.int64)  # rows as held indices, -1 for particles not held
         local[self.own] = idx[:, :nn]
-        copy = np.flatnonzero(self.owner != self.comm.rank)
+        copy = np.flatnonzero(~mine)
         found = np.searchsorted(self.ids, rows[copy]).clip(0, held - 1)
         local[copy] = np.where(self.ids[found] == rows[copy], found, -1)
         rho = self.copies.refresh(hk89_sums(lists, local, h, m, x.shape[1]))
-        own = np.zeros(held, dtype=bool)
-        own[self.own] = True
-        geo = self.scheme.geometry_of(x, m, self.box, rho, h, local, keep=own)
+        geo = self.scheme.geometry_of(x, m, self.box, rho, h, local, keep=mine)
         self._pairs = np.count_nonzero(self.owner[geo.pair_i] == self.comm.rank)
         return geo
 
