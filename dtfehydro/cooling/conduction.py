@@ -88,11 +88,11 @@ class ThermalConduction:
         i, j, G = scheme.conductances(geo)
         return pair_exchange(i, j, G, self.chi(u), u)
 
-    def substeps(self, scheme, geo, m, u, dt, minimum=np.min):
+    def substeps(self, scheme, geo, m, u, dt):
         """Number of explicit sub-steps for dt: dt / n <= courant min_i m_i / sum_j G_ij chi_ij."""
-        return self._substeps(m, self.exchange(scheme, geo, u)[1], dt, minimum)
+        return self._substeps(m, self.exchange(scheme, geo, u)[1], dt)
 
-    def _substeps(self, m, stiffness, dt, minimum):
+    def _substeps(self, m, stiffness, dt, minimum=np.min):
         with np.errstate(divide="ignore"):  # a particle without conducting pairs sets no limit
             limit = self.courant * float(minimum(m / stiffness))
         return max(1, int(np.ceil(dt / limit)))

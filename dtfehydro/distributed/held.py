@@ -94,10 +94,7 @@ class HeldTessellation(_Held):
         self._moved = True
         t = self.tess
         geo = self.scheme.geometry_of(Tessellation(t.dim, len(t.ids), t.box, t.simplices, t.images, x), x, m)
-        if self.scheme.name == "vph":
-            geo.faces.volumes, geo.density = self.copies.refresh(geo.faces.volumes, geo.density)
-        else:
-            geo.W, geo.density = self.copies.refresh(geo.W, geo.density)
+        geo.take_halo_values(self.copies.refresh)
         geo.particle_sum = self.particle_sum
         geo.halo_values = self.copies.refresh
         return geo

@@ -95,6 +95,11 @@ class DTFEGeometry:
         d = self.tess.dim
         return (self.mass / self.density) ** (1.0 / d)
 
+    def take_halo_values(self, refresh):
+        """On a rank of a distributed run: the star volumes and densities of the halo copies from their owners
+        (``refresh``)."""
+        self.W, self.density = refresh(self.W, self.density)
+
     def total(self, values):
         """The sum over all particles of values (N,) in particle order (:func:`~dtfehydro.parallel.reductions.
         index_sum`); on a rank of a distributed run the same sum over every rank's particles (``particle_sum``)."""
@@ -277,7 +282,8 @@ class DTFEScheme(HydroScheme):
         before, after = geo_new.total(np.where(changed, m * u, 0.0)), geo_new.total(m * scaled)
         if after == 0.0:  # nothing changed anywhere
             return u
-        return np.where(changed, scaled * (1.0 + (before / after - 1.0)), u)
+        eps = before / after - 1.0
+        return np.where(changed, scaled * (1.0 + eps), u)
 
     def viscous_pressure(self, geo, u, v, switch=None):
         """q_m >= 0 on compressing simplices (von Neumann-Richtmyer + linear term), zero elsewhere.

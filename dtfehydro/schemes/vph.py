@@ -44,6 +44,11 @@ class VPHGeometry:
         """Number of simplices (reported per step)."""
         return len(self.tess.simplices)
 
+    def take_halo_values(self, refresh):
+        """On a rank of a distributed run: the Voronoi cell volumes and densities of the halo copies from their
+        owners (``refresh``)."""
+        self.faces.volumes, self.density = refresh(self.faces.volumes, self.density)
+
     @property
     def volumes(self):
         """Voronoi cell volumes V_i (N,)."""
