@@ -71,31 +71,57 @@ def _box_codes(lo, hi, g, wrap, count_only, out):
     return n
 
 
+@njit(cache=True, inline="always")
+def _box_held(first, table, shape, lo, hi):
+    """Is every cell of the box [lo, hi] (D,) held? ``table`` (flattened, C order, ``shape``) counts the held
+    cells c < t per axis of the bounding box from ``first``: the box's count is the alternating sum of the
+    table at its 2^D corners (inclusion-exclusion)."""
+    d = lo.shape[0]
+    size = 1
+    for k in range(d):
+        size *= hi[k] - lo[k] + 1
+        if lo[k] < first[k] or hi[k] - first[k] + 1 >= shape[k]:
+            return False
+    count = 0
+    for corner in range(1 << d):
+        flat, lower = 0, 0
+        for k in range(d):
+            upper = (corner >> k) & 1
+            t = hi[k] - first[k] + 1 if upper else lo[k] - first[k]
+            lower += 1 - upper
+            flat = flat * shape[k] + t
+        count += -table[flat] if lower % 2 else table[flat]
+    return count == size
+
+
 @njit(cache=True)
 def _boxes_held(first, table, shape, lo, hi):
-    """Is every cell of each box [lo, hi] (M, D) held? ``table`` (flattened, C order, ``shape``) counts the
-    held cells c < t per axis of the bounding box from ``first``: a box's count is the alternating sum of
-    the table at its 2^D corners (inclusion-exclusion)."""
-    m, d = lo.shape
+    """:func:`_box_held` of each box [lo, hi] (M, D)."""
+    ok = np.zeros(lo.shape[0], dtype=np.bool_)
+    for s in range(lo.shape[0]):
+        ok[s] = _box_held(first, table, shape, lo[s], hi[s])
+    return ok
+
+
+@njit(cache=True)
+def _balls_held(centres, radii, width, g, wrapped, first, table, shape):
+    """Is every cell that each ball (centres (M, D), radii (M,)) meets held? The ball's cell box as
+    :meth:`Region.ball_boxes` and :meth:`Region._clipped` give it, moved into the table's frame along the
+    wrapped axes as :meth:`Region.boxes_held` does, then :func:`_box_held`; one pass, no (M, D) temporaries."""
+    m, d = centres.shape
     ok = np.zeros(m, dtype=np.bool_)
+    lo, hi, start = np.empty(d, dtype=np.int64), np.empty(d, dtype=np.int64), np.empty(d, dtype=np.int64)
     for s in range(m):
-        size = 1
-        inside = True
         for k in range(d):
-            size *= hi[s, k] - lo[s, k] + 1
-            inside &= lo[s, k] >= first[k] and hi[s, k] - first[k] + 1 < shape[k]
-        if not inside:
-            continue
-        count = 0
-        for corner in range(1 << d):
-            flat, lower = 0, 0
-            for k in range(d):
-                upper = (corner >> k) & 1
-                t = hi[s, k] - first[k] + 1 if upper else lo[s, k] - first[k]
-                lower += 1 - upper
-                flat = flat * shape[k] + t
-            count += -table[flat] if lower % 2 else table[flat]
-        ok[s] = count == size
+            a = np.int64(np.floor(min(max((centres[s, k] - radii[s]) / width[k], -g - 1.0), 2.0 * g)))
+            b = np.int64(np.floor(min(max((centres[s, k] + radii[s]) / width[k], -g - 1.0), 2.0 * g)))
+            if wrapped[k]:
+                b = min(b, a + g - 1) - a
+                a = (a - first[k]) % g
+                lo[k], hi[k], start[k] = a, a + b, 0
+            else:
+                lo[k], hi[k], start[k] = a, b, first[k]
+        ok[s] = _box_held(start, table, shape, lo, hi)
     return ok
 
 
@@ -155,22 +181,29 @@ class Region:
         return lo, hi
 
     def covers(self, centres, radii):
-        """Does the region hold every cell that each ball (centre, radius) meets?"""
-        lo, hi = self.ball_boxes(centres, radii)
-        return self.boxes_held(lo, self._clipped(lo, hi))
+        """Does the region hold every cell that each ball (centre, radius) meets? (:meth:`boxes_held` of
+        the balls' :meth:`ball_boxes`, in one pass.)"""
+        start, table, shape = self._summed()
+        return _balls_held(np.ascontiguousarray(centres, dtype=np.float64),
+                           np.ascontiguousarray(radii, dtype=np.float64), self.width, self.g, self.wrapped,
+                           start, table, shape)
 
     def boxes_held(self, lo, hi):
         """Are all cells of each box [lo, hi] (M, D) held? From the held-cell counts of boxes by inclusion-
         exclusion over a summed table of the held cells (:meth:`_summed_table`), O(2^D) per box."""
-        if self._table is None:
-            self._table = self._summed_table()
-        start, table, shape = self._table
+        start, table, shape = self._summed()
         wrapped = self.wrapped
         if wrapped.any():  # into the frame of the table along the wrapped axes: from its start, modulo the grid
             width = hi - lo
             lo = np.where(wrapped, (lo - start) % self.g, lo)
             hi, start = lo + width, np.where(wrapped, 0, start)
         return _boxes_held(start, table, shape, lo, hi)
+
+    def _summed(self):
+        """The summed table of the held cells (:meth:`_summed_table`), built once per set of cells."""
+        if self._table is None:
+            self._table = self._summed_table()
+        return self._table
 
     def _summed_table(self):
         """(first cell, summed table (flattened), its shape). Along an axis with images the table covers the

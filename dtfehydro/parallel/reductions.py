@@ -1,8 +1,8 @@
 """Global float sums in a fixed order, the same bits on any number of ranks.
 
 A sum over particles (energies, momenta, masses) is taken in increasing particle id: the ids are cut into
-blocks of :data:`BLOCK` consecutive ids; the values of block b go to rank b mod R, which sorts them by id
-and adds them one after the other; the block partial sums go to rank 0, which adds them in block order
+blocks of :data:`BLOCK` consecutive ids; a rank holding all ids of a block adds its values in id order, the
+values of any other block b go to rank b mod R, which does the same with them; the block partial sums go to rank 0, which adds them in block order
 and broadcasts the total. Where a particle lives never changes the order, so the result is independent of
 R and of the decomposition. Minima and maxima (the time step) are exact anyway (``comm.min``/``comm.max``).
 
@@ -41,15 +41,27 @@ def _segment_sums(block, values):
 
 
 def ordered_sum(values, ids, comm):
-    """Sum over all ranks' particles of ``values`` ((N,) or (N, k)) in increasing ``ids`` (collective)."""
+    """Sum over all ranks' particles of ``values`` ((N,) or (N, k)) in increasing ``ids`` (collective).
+
+    A block whose :data:`BLOCK` ids are all on this rank is summed here (particles sorted along the curve
+    keep most blocks whole on one rank); only the rows of the other blocks travel to rank b mod R."""
     v = np.asarray(values, dtype=np.float64)
     flat = v.reshape(len(v), -1)
     ids = np.asarray(ids, dtype=np.int64)
-    got, _ = comm.exchange({"ids": ids, "v": flat}, (ids // BLOCK) % comm.size)
+    if np.any(ids[1:] < ids[:-1]):
+        order = np.argsort(ids, kind="stable")
+        ids, flat = ids[order], flat[order]
+    block = ids // BLOCK
+    starts = np.flatnonzero(np.diff(block, prepend=-1))
+    sizes = np.diff(starts, append=len(block))
+    whole = np.repeat(sizes == BLOCK, sizes)
+    rest = ~whole
+    got, _ = comm.exchange({"ids": ids[rest], "v": flat[rest]}, block[rest] % comm.size)
     order = np.argsort(got["ids"], kind="stable")
-    blocks, partial = _segment_sums(got["ids"][order] // BLOCK, np.ascontiguousarray(got["v"][order]))
-    all_blocks = comm.gather_rows(blocks)
-    all_partial = comm.gather_rows(partial)
+    here = _segment_sums(block[whole], np.ascontiguousarray(flat[whole]))
+    sent = _segment_sums(got["ids"][order] // BLOCK, np.ascontiguousarray(got["v"][order]))
+    all_blocks = comm.gather_rows(np.concatenate([here[0], sent[0]]))
+    all_partial = comm.gather_rows(np.concatenate([here[1], sent[1]]))
     total = None
     if comm.rank == 0:
         order = np.argsort(all_blocks, kind="stable")

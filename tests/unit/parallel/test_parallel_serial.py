@@ -78,6 +78,10 @@ def test_the_serial_index_sum_is_the_ordered_sum():
     assert index_sum(v) == ordered_sum(v, ids, SerialComm()) == ordered_sum(v[::-1], ids[::-1], SerialComm())
     assert index_sum(v) != float(np.sum(v)) and np.isclose(index_sum(v), np.sum(v), rtol=1e-12)
     assert index_sum(v[:0]) == 0.0
+    held = np.ones(5000, dtype=bool)  # blocks 0 and 3 whole, 1, 2 and 4 partly here (summed by their rank b mod R)
+    held[rng.choice(np.arange(1024, 3072), 700, replace=False)] = False
+    held[4500:] = False
+    assert ordered_sum(v[held], ids[held], SerialComm()) == index_sum(np.where(held, v, 0.0))
 
 
 @pytest.mark.parametrize("dim", [2, 3])
@@ -126,6 +130,32 @@ def test_held_boxes_from_the_summed_table(images):
                          for c in itertools.product(*map(range, a, b + 1))) for a, b in zip(lo, hi)]
             got = region.boxes_held(lo, hi)
             assert got.sum() > 50 and np.array_equal(got, brute), (dim, kind)
+
+
+@pytest.mark.parametrize("images", [True, False, "periodic"])
+def test_covers_is_boxes_held_of_the_ball_boxes(images):
+    """The one-pass ball test (Region.covers) equals boxes_held of the clipped ball_boxes: random held cells,
+    a slab spanning the other axes and every cell, balls around held and random places of every size up to two boxes,
+    a third of them reaching exactly to a cell face."""
+    rng = np.random.default_rng(4)
+    for dim in (2, 3):
+        g = 8
+        for kind in ("random", "slab", "all"):
+            region = Region(np.ones(dim), 3, images=bool(images))
+            region.make_periodic(np.arange(dim) > 0 if images == "periodic" else np.zeros(dim, dtype=bool))
+            cells = (rng.integers(-3 if images else 0, g + 3 if images else g, ((3 if images else 1) * g**dim // 2, dim))
+                     if kind == "random" else
+                     np.array(list(itertools.product([g - 2, g - 1, 0, 1], *[range(g)] * (dim - 1)))) if kind == "slab" else
+                     np.array(list(itertools.product(*[range(-3 if images else 0, g + 3 if images else g)] * dim))))
+            region.add(np.unique(region.encode(cells)))
+            centres = rng.uniform(-1.2, 2.2, (6000, dim))
+            centres[:3000] = (region.coords(region.codes)[rng.integers(0, len(region.codes), 3000)] + 0.5) / g
+            radii = np.concatenate([rng.uniform(0, 0.15, 4000), rng.uniform(0, 2, 2000)])
+            radii[::3] = np.ceil(centres[::3, 0] * g) / g - centres[::3, 0]  # to the next face along x
+            lo, hi = region.ball_boxes(centres, radii)
+            expect = region.boxes_held(lo, region._clipped(lo, hi))
+            assert expect.sum() > 300 and (kind == "all" or expect.sum() < 5700), (dim, kind)
+            assert np.array_equal(region.covers(centres, radii), expect), (dim, kind)
 
 
 def test_the_held_tessellation_follows_the_particles_kinetically():
