@@ -72,6 +72,13 @@ SCHEMA = {
         "onexit": Key(bool, True, doc="write a checkpoint when the run ends"),
         "keep": Key(int, 2, positive, doc="number of checkpoints kept"),
     },
+    "DomainDecomposition": {
+        "cost": Key(str, "measured", choices=("measured", "particles"),
+                    doc="runs on several ranks: what a particle costs when the key space is cut (measured: its "
+                        "rank's step time per own particle, collectives left out; particles: 1 each)"),
+        "trigger": Key(float, 0.1, non_negative,
+                       doc="cut anew at a migration when the largest rank cost exceeds the mean by this fraction"),
+    },
     "Analysis": {
         "sod_compare": Key(bool, False, doc="plot the final snapshot against the exact Sod solution"),
     },

@@ -10,10 +10,13 @@ ranks and the integrator's sums are the serial code's ordered sums over every ra
 
 The held set is kept from step to step while it certifies the moved geometry (the step's second
 geometry is the next step's first, as in the serial integrator); when it no longer does, the particles
-migrate to the ranks owning their keys (cutting the key space anew if the load drifted), a new halo is
-imported (with a wider drift margin if the old one could not do a single step) and the step is redone from
+migrate to the ranks owning their keys (cutting the key space anew if the load drifted: with ``cost="measured"``
+a particle costs what its rank's steps took since the last migration, time in collectives left out, per own
+particle; with ``"particles"`` each costs 1), a new halo is imported (with a wider drift margin if the old one could not do a single step) and the step is redone from
 its start.
 """
+import time
+
 import numpy as np
 
 from ..integrator import Integrator, State
@@ -54,9 +57,14 @@ class DistributedIntegrator:
     comm : communicator
     cfl, dt_min, dt_max, thermal, conduction
         As for :class:`~dtfehydro.integrator.Integrator`.
+    cost : {"measured", "particles"}
+        The particle costs that cut the key space (module docstring).
+    trigger : float
+        Cut anew at a migration when the largest rank cost exceeds the mean by this fraction.
     """
 
-    def __init__(self, scheme, comm, cfl=0.3, dt_min=1e-12, dt_max=np.inf, thermal=None, conduction=None):
+    def __init__(self, scheme, comm, cfl=0.3, dt_min=1e-12, dt_max=np.inf, thermal=None, conduction=None,
+                 cost="measured", trigger=0.1):
         problem = unsupported(scheme)
         comm.raise_together(problem)
         self.scheme, self.comm = scheme, comm
@@ -66,6 +74,8 @@ class DistributedIntegrator:
                                 particle_sum=self._sum)
         self.dec = None
         self.margin = _MARGIN[scheme.name]
+        self.cost, self.trigger = cost, trigger
+        self._busy, self._steps = 0.0, 0  # this rank's seconds of work and the steps since the last migration
         self._local = None   # (state key, local State, held index of every own particle)
         self._fresh = False  # no step done yet on the current held set
 
@@ -83,7 +93,11 @@ class DistributedIntegrator:
         if self.dec is None:
             parts, self.dec = distribute(parts, state.box, self.comm)
         else:
-            parts, self.dec, _ = rebalance(parts, state.box, self.dec, self.comm)
+            weights = None
+            if self.cost == "measured" and self._steps:  # the same step count on every rank
+                weights = np.full(len(state.ids), max(self._busy, 1e-9) / max(len(state.ids), 1))
+            parts, self.dec, _ = rebalance(parts, state.box, self.dec, self.comm, weights, self.trigger)
+        self._busy, self._steps = 0.0, 0
         state.ids = parts["ids"].astype(state.ids.dtype)
         state.x, state.v, state.m, state.u = parts["positions"], parts["velocities"], parts["masses"], parts["u"]
         state.aux = {k[4:]: a for k, a in parts.items() if k.startswith("aux:")}
@@ -123,6 +137,7 @@ class DistributedIntegrator:
 
     def step(self, state, dt, t_new=None):
         """Advance the rank's state by dt (collective); returns the step's global number of simplices."""
+        t0, waited = time.perf_counter(), self.comm.waited
         for _ in range(_MAX_ATTEMPTS):
             local = self._local_state(state)
             error = None
@@ -146,6 +161,8 @@ class DistributedIntegrator:
         state.radiated, state.injected = local.radiated, local.injected
         self._local = (self._key(state), local, where)
         self._fresh = False
+        self._busy += time.perf_counter() - t0 - (self.comm.waited - waited)
+        self._steps += 1
         return StepResult(self.shared.held.n_elements())
 
 

@@ -6,6 +6,7 @@ code. Every collective here is deterministic: integer sums and float minima/maxi
 in rank order, and float sums are left to :mod:`dtfehydro.parallel.reductions`.
 """
 import os
+import time
 
 import numpy as np
 
@@ -37,6 +38,8 @@ class _Comm:
 
     rank = 0
     size = 1
+    #: Seconds this rank spent in collectives (waiting for the others and moving data), for measured costs.
+    waited = 0.0
 
     def exchange(self, arrays, dest):
         """Send row k of every array in ``arrays`` (dict name -> (n, ...)) to rank dest[k].
@@ -96,6 +99,25 @@ class SerialComm(_Comm):
         pass
 
 
+class _Timed:
+    """An mpi4py communicator whose calls add their wall time to ``seconds``."""
+
+    def __init__(self, comm):
+        self._comm = comm
+        self.seconds = 0.0
+
+    def __getattr__(self, name):
+        call = getattr(self._comm, name)
+
+        def timed(*args, **kwargs):
+            t0 = time.perf_counter()
+            try:
+                return call(*args, **kwargs)
+            finally:
+                self.seconds += time.perf_counter() - t0
+        return timed
+
+
 class MPIComm(_Comm):
     """R ranks of an mpi4py communicator."""
 
@@ -103,9 +125,13 @@ class MPIComm(_Comm):
         from mpi4py import MPI
 
         self._mpi = MPI
-        self.comm = comm
+        self.comm = _Timed(comm)
         self.rank = comm.Get_rank()
         self.size = comm.Get_size()
+
+    @property
+    def waited(self):
+        return self.comm.seconds
 
     def _reduce(self, a, op, dtype):
         a = np.array(a, dtype=dtype)  # a copy, C-contiguous, scalars stay 0-dimensional

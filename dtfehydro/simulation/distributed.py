@@ -46,8 +46,10 @@ class DistributedSimulation(Simulation):
         self.comm = world() if comm is None else comm
         super().__init__(cfg, output_dir, progress if self.comm.rank == 0 else False, checkpoint)
         serial = self.integrator
+        domain = cfg["DomainDecomposition"]
         self.integrator = DistributedIntegrator(self.scheme, self.comm, serial.cfl, serial.dt_min, serial.dt_max,
-                                                thermal=serial.thermal, conduction=serial.conduction)
+                                                thermal=serial.thermal, conduction=serial.conduction,
+                                                cost=domain["cost"], trigger=domain["trigger"])
         st, n, r, size = self.state, len(self.state.m), self.comm.rank, self.comm.size
         block = slice(n * r // size, n * (r + 1) // size)
         self.state = State(st.x[block], st.v[block], st.m[block], st.u[block], st.ids[block], st.box, st.t,

@@ -185,6 +185,45 @@ def _rank_pids(mpiexec_pid):
     return out
 
 
+MEASURED_COST = """
+import sys
+import numpy as np
+from dtfehydro.bench.flows import random_flow
+from dtfehydro.distributed.integrator import DistributedIntegrator
+from dtfehydro.integrator import State
+from dtfehydro.parallel.comm import world
+from dtfehydro.schemes import SCHEMES
+comm = world()
+flow, half = random_flow(4000, 3, seed=1), slice(2000 * comm.rank, 2000 * (comm.rank + 1))
+state = State(flow.x[half], flow.v[half], flow.m[half], flow.u[half], flow.ids[half], flow.box)
+integ = DistributedIntegrator(SCHEMES["sph"](5.0 / 3.0), comm, cost=sys.argv[1])
+integ.step(state, integ.timestep(state))
+first = len(state.ids)
+integ._busy = 3.0 if comm.rank == 1 else 1.0  # rank 1 took three times as long per particle
+integ._local = None                            # so the next step migrates
+integ.step(state, integ.timestep(state))
+counts = comm.allgather((first, len(state.ids)))
+if comm.rank == 0:
+    print(*(n for pair in counts for n in pair))
+"""
+
+
+@pytest.mark.parametrize("cost", ["measured", "particles"])
+def test_a_migration_cuts_by_the_measured_cost(tmp_path, cost):
+    """With measured costs, the particles of a rank whose steps took three times as long per particle cost three
+    times as much at the next migration: the new cut gives rank 0 its 2000 and a third of rank 1's (equal
+    cost: 2000 + 3 k = 3 (2000 - k)); by particle number both keep 2000."""
+    script = tmp_path / "cost.py"
+    script.write_text(MEASURED_COST)
+    res = subprocess.run([MPIEXEC, "-n", "2", sys.executable, str(script), cost], capture_output=True, text=True,
+                         timeout=TIMEOUT, env=ENV, cwd=tmp_path)
+    assert res.returncode == 0, res.stdout + res.stderr
+    first0, then0, first1, then1 = map(int, res.stdout.split())
+    assert first0 == first1 == 2000
+    expect = {"measured": (2667, 1333), "particles": (2000, 2000)}[cost]
+    assert abs(then0 - expect[0]) <= 3 and abs(then1 - expect[1]) <= 3, res.stdout
+
+
 def test_a_killed_rank_stops_the_run_and_leaves_a_valid_checkpoint(tmp_path):
     config = tmp_path / "dtfe.yaml"
     config.write_text(CONFIG.format(scheme="dtfe"))
