@@ -10,10 +10,10 @@ ranks and the integrator's sums are the serial code's ordered sums over every ra
 
 The held set is kept from step to step while it certifies the moved geometry (the step's second
 geometry is the next step's first, as in the serial integrator); when it no longer does, the particles
-migrate to the ranks owning their keys (cutting the key space anew if the load drifted: with ``cost="measured"``
-a particle costs what its rank's steps took since the last migration, time in collectives left out, per own
-particle; with ``"particles"`` each costs 1), a new halo is imported (with a wider drift margin if the old one could not do a single step) and the step is redone from
-its start.
+migrate to the ranks owning their keys (cutting the key space anew if the load drifted: with
+``cost="measured"`` a particle costs what its rank's steps took since the last migration, time in collectives
+left out, per own particle; with ``"particles"`` each costs 1), a new halo is imported (with a wider drift
+margin if the old one could not do a single step) and the step is redone from its start.
 """
 import time
 

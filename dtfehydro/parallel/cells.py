@@ -7,8 +7,9 @@ particle in it, so any ball inside the region's cells has all its particles on t
 cell c holding the particles of cell c mod G shifted by floor(c / G) boxes. With ``images=False`` (SPH
 halos, minimum-image distances) cells are wrapped into [0, G). A Delaunay region may also be *periodic*
 along some axes (:meth:`Region.make_periodic`): there its cells are wrapped as well, for a rank whose
-region spans the whole period of the axis and is tessellated with the real periodicity along it. Whether a ball's cells are all held is one
-look-up in a summed table of the held cells (:meth:`Region.boxes_held`), O(2^D) per ball.
+region spans the whole period of the axis and is tessellated with the real periodicity along it. Whether a
+ball's cells are all held is one look-up in a summed table of the held cells (:meth:`Region.covers`,
+:meth:`Region.boxes_held`), O(2^D) per ball.
 """
 import math
 

@@ -2,9 +2,9 @@
 
 A sum over particles (energies, momenta, masses) is taken in increasing particle id: the ids are cut into
 blocks of :data:`BLOCK` consecutive ids; a rank holding all ids of a block adds its values in id order, the
-values of any other block b go to rank b mod R, which does the same with them; the block partial sums go to rank 0, which adds them in block order
-and broadcasts the total. Where a particle lives never changes the order, so the result is independent of
-R and of the decomposition. Minima and maxima (the time step) are exact anyway (``comm.min``/``comm.max``).
+values of any other block b go to rank b mod R, which does the same with them; the block partial sums go to
+rank 0, which adds them in block order and broadcasts the total. Where a particle lives never changes the
+order, so the result is independent of R and of the decomposition. Minima and maxima (the time step) are exact anyway (``comm.min``/``comm.max``).
 
 :func:`index_sum` is the same sum in one process over an array whose ids are its indices: the serial code
 takes its global sums with it (the energy budget, the flip relaxation's shares), so a run on R ranks repeats

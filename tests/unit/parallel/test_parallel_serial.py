@@ -143,10 +143,10 @@ def test_covers_is_boxes_held_of_the_ball_boxes(images):
         for kind in ("random", "slab", "all"):
             region = Region(np.ones(dim), 3, images=bool(images))
             region.make_periodic(np.arange(dim) > 0 if images == "periodic" else np.zeros(dim, dtype=bool))
-            cells = (rng.integers(-3 if images else 0, g + 3 if images else g, ((3 if images else 1) * g**dim // 2, dim))
-                     if kind == "random" else
-                     np.array(list(itertools.product([g - 2, g - 1, 0, 1], *[range(g)] * (dim - 1)))) if kind == "slab" else
-                     np.array(list(itertools.product(*[range(-3 if images else 0, g + 3 if images else g)] * dim))))
+            first, end = (-3, g + 3) if images else (0, g)
+            cells = {"random": lambda: rng.integers(first, end, ((3 if images else 1) * g**dim // 2, dim)),
+                     "slab": lambda: np.array(list(itertools.product([g - 2, g - 1, 0, 1], *[range(g)] * (dim - 1)))),
+                     "all": lambda: np.array(list(itertools.product(*[range(first, end)] * dim)))}[kind]()
             region.add(np.unique(region.encode(cells)))
             centres = rng.uniform(-1.2, 2.2, (6000, dim))
             centres[:3000] = (region.coords(region.codes)[rng.integers(0, len(region.codes), 3000)] + 0.5) / g
