@@ -78,9 +78,6 @@ class HeldTessellation(_Held):
 
     def __init__(self, scheme, particles, box, dec, comm, margin):
         self.scheme = scheme
-        if len(box) not in REACH:  # the same box on every rank: all raise together
-            raise ValueError(f"the {scheme.name} scheme runs on more than one rank in 2D and 3D, not in {len(box)}D "
-                             f"(run it on one rank)")
         self.tess = distributed_delaunay(particles, box, dec, comm, rings=1, reach=REACH[len(box)] + margin)
         self._start(self.tess.ids, self.tess.owner, self.tess.origin, comm)
 

@@ -12,7 +12,9 @@ that the uncertified spheres reach and the triangulation is redone. A certified 
 serial tessellation and a centre's certified star is its whole star, so the union over ranks is exact.
 
 Every simplex is then moved to the serial code's translate (circumcentre in the box) and sorted in the
-serial canonical order, so volumes and star sums repeat the serial floating-point operations.
+serial canonical order, so volumes and star sums repeat the serial floating-point operations. In 1D the
+serial line has its own convention, which the segments follow: the left end in the box and first, the
+segments in increasing x of their left ends.
 """
 from dataclasses import dataclass
 
@@ -31,8 +33,8 @@ from .local_mesh import LocalMesh
 from .noise import perturbation_rows
 
 #: First halo reach per certified ring, in mean spacings beyond the cells of the rank's particles (measured
-#: on 32k Poisson points on 2 ranks: one round from 2.0 in 3D and 4.0 in 2D, whose spheres are larger).
-REACH = {2: 4.0, 3: 2.5}
+#: on 32k Poisson points on 2 ranks: one round from 2.0 in 3D and 4.0 in 2D, whose spheres are larger; 3 in 1D).
+REACH = {1: 3.0, 2: 4.0, 3: 2.5}
 _GROW = 1.25        # an uncertified sphere asks for the cells within 1.25 times its radius (+ one cell)
 _MAX_ROUNDS = 30
 
@@ -185,10 +187,29 @@ def _run_starts(key):
     return np.flatnonzero(first)
 
 
+def _line_set(simp, ring, held, img, positions, box, owner, rank):
+    """1D: the needed segments as the serial line has them (:func:`~dtfehydro.mesh.tessellation.delaunay` in
+    1D): the left end first and in the box, the segments in increasing x of their left ends (the one across
+    the box's end last), each once; with their ring (1 where an end is owned by this rank)."""
+    parts, rows = held[simp], np.arange(len(simp))
+    left = np.argmin(positions[parts, 0] + img[:, :, 0] * box[0], axis=1)
+    ends = np.stack([parts[rows, left], parts[rows, 1 - left]], axis=1)
+    right_image = img[rows, 1 - left, 0].astype(np.int64) - img[rows, left, 0]
+    order = np.lexsort((right_image, ends[:, 1], ends[:, 0], positions[ends[:, 0], 0]))
+    ends, right_image, ring = ends[order], right_image[order], ring[order]
+    starts = np.flatnonzero(np.r_[True, np.any(np.diff(ends, axis=0) != 0, axis=1) | (np.diff(right_image) != 0)])
+    ring = np.minimum.reduceat(ring, starts) if len(starts) else ring[:0]
+    ends, images = ends[starts], np.zeros((len(starts), 2, 1), dtype=np.int8)
+    images[:, 1, 0] = right_image[starts]
+    return ends, images, np.where(np.any(owner[ends] == rank, axis=1), 1, np.maximum(ring, 2)).astype(np.int8)
+
+
 def _canonical_set(simp, ring, held, img, spheres, halo, noise, box, comm):
     """The needed simplices in the serial translate and canonical order, each once, as held indices (vertex
     images ``img`` (M, D+1, D), circumspheres ``spheres`` at them); with their ring (1 where a vertex is owned
-    by this rank)."""
+    by this rank). In 1D the serial line's order and translate (:func:`_line_set`)."""
+    if len(box) == 1:
+        return _line_set(simp, ring, held, img, halo.held["positions"], box, halo.held["owner"], comm.rank)
     key, wide = _serial_keys(simp, held, img, halo.held["positions"], noise, box, spheres)
     comm.raise_together("a Delaunay simplex spans more than the periodic box: too few particles for this box"
                         if wide else None)
@@ -214,7 +235,7 @@ def distributed_delaunay(particles, box, dec, comm, *, rings=1, reach=None):
         This rank's ``ids`` (over all ranks 0..N-1, the particles' indices in the serial arrays) and
         ``positions`` (inside the periodic box), after :func:`~dtfehydro.parallel.migration.distribute`.
     box : array_like (D,)
-        The periodic box, D = 2 or 3.
+        The periodic box, D = 1, 2 or 3.
     dec : Decomposition
         The key ranges of the ranks.
     comm : communicator
@@ -234,8 +255,8 @@ def distributed_delaunay(particles, box, dec, comm, *, rings=1, reach=None):
     try:
         x, b = check_positions(x, box)
         check_duplicates(x)  # coincident particles share a key, hence a rank
-        if b.shape[0] not in (2, 3):
-            raise ValueError(f"the distributed tessellation needs D = 2 or 3, got D = {b.shape[0]}")
+        if b.shape[0] not in (1, 2, 3):
+            raise ValueError(f"the distributed tessellation needs D = 1, 2 or 3, got D = {b.shape[0]}")
     except ValueError as exc:
         error = exc
     comm.raise_together(error)

@@ -118,20 +118,43 @@ def test_the_other_schemes_and_options_on_two_ranks_are_the_serial_run(tmp_path,
     _assert_same_run(tmp_path / "one", tmp_path / "two")
 
 
-def test_in_one_dimension_sph_runs_on_two_ranks_and_dtfe_says_why_not(tmp_path):
-    """configs/sod_1d.yaml (200 particles): SPH on 2 ranks is the serial run bitwise; DTFE, whose distributed
-    tessellation is 2D and 3D only, exits 2 with one line."""
-    config = str(pathlib.Path(__file__).resolve().parents[3] / "configs" / "sod_1d.yaml")
-    args = ["run", config, "-P", "InitialConditions:parameters:n:200", "-P", "TimeIntegration:time_end:0.05",
-            "-P", "Snapshots:delta_time:0.05", "-P", "Analysis:sod_compare:false"]
-    _run(tmp_path, args + ["-P", "Hydro:scheme:sph", "--output-dir", "one"], 1)
-    _run(tmp_path, args + ["-P", "Hydro:scheme:sph", "--output-dir", "two"], 2)
+LINE = """MetaData:
+  run_name: line
+TimeIntegration:
+  time_end: 0.02
+  dt_max: 0.004
+Hydro:
+  scheme: {scheme}
+InitialConditions:
+  generator: uniform
+  parameters:
+    dim: 1
+    n: 300
+    seed: 3
+    thermal: specific_energy
+Snapshots:
+  time_first: 0.0
+  delta_time: 1.0
+"""
+
+
+@pytest.mark.parametrize("scheme", ["sph", "dtfe", "vph"])
+def test_in_one_dimension_every_scheme_on_two_ranks_is_the_serial_run(tmp_path, scheme):
+    """300 random points in a periodic line, on 1 and 2 ranks, bitwise the same run. With seed 3 the segment
+    across the box's end has its midpoint beyond the box, so the distributed set must keep the serial 1D
+    translate (the left end in the box), not the circumcentre's; DTFE also on configs/sod_1d.yaml."""
+    config = tmp_path / "line.yaml"
+    config.write_text(LINE.format(scheme=scheme))
+    _run(tmp_path, ["run", str(config), "--output-dir", "one"], 1, scheme)
+    _run(tmp_path, ["run", str(config), "--output-dir", "two"], 2, scheme)
     _assert_same_run(tmp_path / "one", tmp_path / "two")
-    res = subprocess.run([MPIEXEC, "-n", "2"] + CLI + args + ["--output-dir", "dtfe"], capture_output=True,
-                         text=True, timeout=TIMEOUT, env=ENV, cwd=tmp_path)
-    assert res.returncode == 2
-    assert res.stderr.splitlines() == ["dtfehydro: error: the dtfe scheme runs on more than one rank in 2D and 3D, "
-                                       "not in 1D (run it on one rank)"], res.stderr
+    if scheme == "dtfe":
+        sod = str(pathlib.Path(__file__).resolve().parents[3] / "configs" / "sod_1d.yaml")
+        args = ["run", sod, "-P", "InitialConditions:parameters:n:200", "-P", "TimeIntegration:time_end:0.05",
+                "-P", "Snapshots:delta_time:0.05", "-P", "Analysis:sod_compare:false"]
+        _run(tmp_path, args + ["--output-dir", "sod_one"], 1)
+        _run(tmp_path, args + ["--output-dir", "sod_two"], 2)
+        _assert_same_run(tmp_path / "sod_one", tmp_path / "sod_two")
 
 
 ISM = ["-P", "InitialConditions:parameters:glass_n:1500", "-P", "InitialConditions:parameters:glass_tiles:1",
