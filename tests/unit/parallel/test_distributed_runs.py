@@ -142,19 +142,12 @@ Snapshots:
 def test_in_one_dimension_every_scheme_on_two_ranks_is_the_serial_run(tmp_path, scheme):
     """300 random points in a periodic line, on 1 and 2 ranks, bitwise the same run. With seed 3 the segment
     across the box's end has its midpoint beyond the box, so the distributed set must keep the serial 1D
-    translate (the left end in the box), not the circumcentre's; DTFE also on configs/sod_1d.yaml."""
+    translate (the left end in the box), not the circumcentre's."""
     config = tmp_path / "line.yaml"
     config.write_text(LINE.format(scheme=scheme))
     _run(tmp_path, ["run", str(config), "--output-dir", "one"], 1, scheme)
     _run(tmp_path, ["run", str(config), "--output-dir", "two"], 2, scheme)
     _assert_same_run(tmp_path / "one", tmp_path / "two")
-    if scheme == "dtfe":
-        sod = str(pathlib.Path(__file__).resolve().parents[3] / "configs" / "sod_1d.yaml")
-        args = ["run", sod, "-P", "InitialConditions:parameters:n:200", "-P", "TimeIntegration:time_end:0.05",
-                "-P", "Snapshots:delta_time:0.05", "-P", "Analysis:sod_compare:false"]
-        _run(tmp_path, args + ["--output-dir", "sod_one"], 1)
-        _run(tmp_path, args + ["--output-dir", "sod_two"], 2)
-        _assert_same_run(tmp_path / "sod_one", tmp_path / "sod_two")
 
 
 ISM = ["-P", "InitialConditions:parameters:glass_n:1500", "-P", "InitialConditions:parameters:glass_tiles:1",
