@@ -45,6 +45,8 @@ class DistributedSimulation(Simulation):
     def __init__(self, cfg, output_dir=None, progress=None, checkpoint=None, comm=None):
         self.comm = world() if comm is None else comm
         super().__init__(cfg, output_dir, progress if self.comm.rank == 0 else False, checkpoint)
+        self.comm.raise_together("a run on more than one rank needs a periodic box, and these initial conditions "
+                                 "have none (run it on one rank)" if self.state.box is None else None)
         serial = self.integrator
         domain = cfg["DomainDecomposition"]
         self.integrator = DistributedIntegrator(self.scheme, self.comm, serial.cfl, serial.dt_min, serial.dt_max,

@@ -150,6 +150,22 @@ def test_in_one_dimension_every_scheme_on_two_ranks_is_the_serial_run(tmp_path, 
     _assert_same_run(tmp_path / "one", tmp_path / "two")
 
 
+def test_open_boundaries_on_two_ranks_say_why_not(tmp_path):
+    """Initial conditions without a box run serially (SPH) but stop on 2 ranks with one line and exit code 2."""
+    from dtfehydro.io.snapshot import Snapshot, write_snapshot
+    write_snapshot(tmp_path / "open.hdf5", Snapshot.from_arrays(np.random.default_rng(1).random((500, 3)), 1.0 / 500,
+                                                                internal_energy=np.ones(500), box=None))
+    config = tmp_path / "open.yaml"
+    config.write_text("MetaData:\n  run_name: open\nTimeIntegration:\n  time_end: 0.01\nHydro:\n  scheme: sph\n"
+                      "InitialConditions:\n  file_name: open.hdf5\nSnapshots:\n  delta_time: 1.0\n")
+    _run(tmp_path, ["run", str(config), "--output-dir", "one"], 1)
+    res = subprocess.run([MPIEXEC, "-n", "2"] + CLI + ["run", str(config), "--output-dir", "two"],
+                         capture_output=True, text=True, timeout=TIMEOUT, env=ENV, cwd=tmp_path)
+    assert res.returncode == 2
+    assert res.stderr.splitlines() == ["dtfehydro: error: a run on more than one rank needs a periodic box, and "
+                                       "these initial conditions have none (run it on one rank)"], res.stderr
+
+
 ISM = ["-P", "InitialConditions:parameters:glass_n:1500", "-P", "InitialConditions:parameters:glass_tiles:1",
        "-P", "TimeIntegration:time_end:1 Myr",
        "-P", "Snapshots:delta_time:1 Myr", "-P", "Statistics:delta_time:0.25 Myr", "-P", "Restarts:delta_time:10 Myr",
