@@ -14,7 +14,7 @@ serial tessellation and a centre's certified star is its whole star, so the unio
 Every simplex is then moved to the serial code's translate (circumcentre in the box) and sorted in the
 serial canonical order, so volumes and star sums repeat the serial floating-point operations. In 1D the
 serial line has its own convention, which the segments follow: the left end in the box and first, the
-segments in increasing x of their left ends.
+segments in increasing x of their left ends (:func:`_line_keys`).
 """
 from dataclasses import dataclass
 
@@ -187,36 +187,38 @@ def _run_starts(key):
     return np.flatnonzero(first)
 
 
-def _line_set(simp, ring, held, img, positions, box, owner, rank):
+def _line_keys(simp, held, img, positions, box):
     """1D: the needed segments as the serial line has them (:func:`~dtfehydro.mesh.tessellation.delaunay` in
     1D): the left end first and in the box, the segments in increasing x of their left ends (the one across
-    the box's end last), each once; with their ring (1 where an end is owned by this rank)."""
+    the box's end last). Returns (rows of ``simp`` in that order, keys (M, 3): left end, right end (held
+    indices), the right end's image)."""
     parts, rows = held[simp], np.arange(len(simp))
     left = np.argmin(positions[parts, 0] + img[:, :, 0] * box[0], axis=1)
-    ends = np.stack([parts[rows, left], parts[rows, 1 - left]], axis=1)
-    right_image = img[rows, 1 - left, 0].astype(np.int64) - img[rows, left, 0]
-    order = np.lexsort((right_image, ends[:, 1], ends[:, 0], positions[ends[:, 0], 0]))
-    ends, right_image, ring = ends[order], right_image[order], ring[order]
-    starts = np.flatnonzero(np.r_[True, np.any(np.diff(ends, axis=0) != 0, axis=1) | (np.diff(right_image) != 0)])
-    ring = np.minimum.reduceat(ring, starts) if len(starts) else ring[:0]
-    ends, images = ends[starts], np.zeros((len(starts), 2, 1), dtype=np.int8)
-    images[:, 1, 0] = right_image[starts]
-    return ends, images, np.where(np.any(owner[ends] == rank, axis=1), 1, np.maximum(ring, 2)).astype(np.int8)
+    key = np.stack([parts[rows, left], parts[rows, 1 - left],
+                    img[rows, 1 - left, 0].astype(np.int64) - img[rows, left, 0]], axis=1)
+    order = np.lexsort((key[:, 2], key[:, 1], key[:, 0], positions[key[:, 0], 0]))
+    return order, key[order]
 
 
 def _canonical_set(simp, ring, held, img, spheres, halo, noise, box, comm):
     """The needed simplices in the serial translate and canonical order, each once, as held indices (vertex
     images ``img`` (M, D+1, D), circumspheres ``spheres`` at them); with their ring (1 where a vertex is owned
-    by this rank). In 1D the serial line's order and translate (:func:`_line_set`)."""
+    by this rank). In 1D the serial line's order and translate (:func:`_line_keys`)."""
+    positions = halo.held["positions"]
     if len(box) == 1:
-        return _line_set(simp, ring, held, img, halo.held["positions"], box, halo.held["owner"], comm.rank)
-    key, wide = _serial_keys(simp, held, img, halo.held["positions"], noise, box, spheres)
-    comm.raise_together("a Delaunay simplex spans more than the periodic box: too few particles for this box"
-                        if wide else None)
-    rows, key = sort_vertex_keys(key)
+        rows, key = _line_keys(simp, held, img, positions, box)
+    else:
+        key, wide = _serial_keys(simp, held, img, positions, noise, box, spheres)
+        comm.raise_together("a Delaunay simplex spans more than the periodic box: too few particles for this box"
+                            if wide else None)
+        rows, key = sort_vertex_keys(key)
     starts = _run_starts(key)
     ring = np.minimum.reduceat(ring[rows], starts) if len(starts) else ring[:0]
-    s, images = decode_vertex_keys(key[starts], len(box))
+    if len(box) == 1:
+        s, images = np.ascontiguousarray(key[starts, :2]), np.zeros((len(starts), 2, 1), dtype=np.int8)
+        images[:, 1, 0] = key[starts, 2]
+    else:
+        s, images = decode_vertex_keys(key[starts], len(box))
     ring = np.where(np.any(halo.held["owner"][s] == comm.rank, axis=1), 1, np.maximum(ring, 2)).astype(np.int8)
     return s, images, ring
 

@@ -118,24 +118,9 @@ def test_the_other_schemes_and_options_on_two_ranks_are_the_serial_run(tmp_path,
     _assert_same_run(tmp_path / "one", tmp_path / "two")
 
 
-LINE = """MetaData:
-  run_name: line
-TimeIntegration:
-  time_end: 0.02
-  dt_max: 0.004
-Hydro:
-  scheme: {scheme}
-InitialConditions:
-  generator: uniform
-  parameters:
-    dim: 1
-    n: 300
-    seed: 3
-    thermal: specific_energy
-Snapshots:
-  time_first: 0.0
-  delta_time: 1.0
-"""
+#: The runs' config as a line: 300 random points, uniform u (so they move).
+LINE = ["-P", "InitialConditions:parameters:dim:1", "-P", "InitialConditions:parameters:n:300",
+        "-P", "InitialConditions:parameters:thermal:specific_energy"]
 
 
 @pytest.mark.parametrize("scheme", ["sph", "dtfe", "vph"])
@@ -143,10 +128,8 @@ def test_in_one_dimension_every_scheme_on_two_ranks_is_the_serial_run(tmp_path, 
     """300 random points in a periodic line, on 1 and 2 ranks, bitwise the same run. With seed 3 the segment
     across the box's end has its midpoint beyond the box, so the distributed set must keep the serial 1D
     translate (the left end in the box), not the circumcentre's."""
-    config = tmp_path / "line.yaml"
-    config.write_text(LINE.format(scheme=scheme))
-    _run(tmp_path, ["run", str(config), "--output-dir", "one"], 1, scheme)
-    _run(tmp_path, ["run", str(config), "--output-dir", "two"], 2, scheme)
+    _run(tmp_path, ["run", "CONFIG", "--output-dir", "one"] + LINE, 1, scheme)
+    _run(tmp_path, ["run", "CONFIG", "--output-dir", "two"] + LINE, 2, scheme)
     _assert_same_run(tmp_path / "one", tmp_path / "two")
 
 
