@@ -220,12 +220,42 @@ def _cmd_thermo(args):
     print(f"model {label}: P_max/k = {summary['P_max_over_k']:.5g} K cm^-3, P_min/k = "
           f"{summary['P_min_over_k']:.5g} K cm^-3, thermally unstable for {lo:.4g} < n_H < {hi:.4g} cm^-3"
           if lo is not None else f"model {label}: no thermally unstable range")
+    if summary["bistable_n_H"]:
+        lo, hi = summary["bistable_n_H"]
+        print(f"at fixed density: a warm and a cold stable equilibrium for {lo:.4g} < n_H < {hi:.4g} cm^-3; above "
+              f"{hi:.4g} gas cools to the cold branch from any temperature (dtfehydro thermo history)")
     phases = summary["two_phase"]
     if phases and phases["warm"] and phases["cold"]:
         (nw, tw), (nc, tc) = phases["warm"], phases["cold"]
         print(f"two phases at P/k = {phases['P_over_k']:.4g} K cm^-3: warm n_H = {nw:.3g} cm^-3, T = {tw:.4g} K; "
               f"cold n_H = {nc:.3g} cm^-3, T = {tc:.3g} K")
     print(f"plot: {out}")
+    return 0
+
+
+def _cmd_thermo_history(args):
+    from astropy import units as u
+
+    from .config import load_config
+    from .cooling.one_zone import temperature_history
+    from .units import GAMMA_ATOMIC
+
+    if min(args.n_H) <= 0 or min(args.times) < 0 or args.temperature <= 0:
+        raise ValueError("--n-H and --temperature must be > 0 and --times >= 0")
+    model, mu, x_h, label = _cooling_of(args.config, args.model)
+    gamma = load_config(args.config)["Hydro"]["adiabatic_index"] if args.config else GAMMA_ATOMIC
+    times = args.times
+    T = temperature_history(args.n_H, (times * u.Myr).to_value(u.s), model, args.temperature, mu=mu, gamma=gamma,
+                            X_H=x_h)
+    rows = [{"n_H": float(n), "time_Myr": [float(t) for t in times], "T": [float(v) for v in row]}
+            for n, row in zip(args.n_H, T)]
+    if args.json:
+        print(json.dumps(rows, indent=2))
+        return 0
+    print(f"model {label}: T [K] at fixed density from {args.temperature:g} K")
+    print(f"{'n_H [cm^-3]':>12} " + " ".join(f"{t:>9g} Myr" for t in times))
+    for n, row in zip(args.n_H, T):
+        print(f"{n:>12.5g} " + " ".join(f"{v:>13.5g}" for v in row))
     return 0
 
 
@@ -271,7 +301,8 @@ def _cmd_structures(args):
         shapes = ", ".join(f"{k} {r['shapes'][k]['count']} ({r['shapes'][k]['mass_fraction']:.3f})" for k in SHAPES)
         print(f"{r['file']}: {r['structures']} structures above {args.threshold:g} x mean density, particles per "
               f"structure median {r['particles_median']:g} (quartiles {r['particles_quartiles'][0]:g}-"
-              f"{r['particles_quartiles'][1]:g}, max {r['particles_max']}), {r['resolved_32']} with >= 32; mass "
+              f"{r['particles_quartiles'][1]:g}, max {r['particles_max']}; by mass {r['particles_mass_median']}), "
+              f"{r['resolved_32']} with >= 32 ({r['resolved_32_mass_fraction']:.2f} of their mass); mass "
               f"fraction {r['mass_fraction']:.3f}; isolated particles {r['isolated_particles']} "
               f"({r['isolated_mass_fraction']:.3f}); shapes (mass fraction): {shapes}")
     return 0
@@ -493,7 +524,7 @@ def _add_ics_command(sub):
 
 
 def _add_ism_commands(sub):
-    """thermo equilibrium, phase."""
+    """thermo equilibrium, thermo history, phase."""
     t = sub.add_parser("thermo", help="interstellar cooling and heating", description="Cooling and heating curves.")
     tsub = t.add_subparsers(dest="what", required=True, metavar="WHAT")
     te = tsub.add_parser("equilibrium", help="thermal equilibrium curve T_eq(n_H), P_eq/k(n_H)",
@@ -506,6 +537,17 @@ def _add_ism_commands(sub):
     te.add_argument("--json", action="store_true", help="print n_H, T_eq, P_eq_over_k, P_min_over_k, P_max_over_k, "
                                                          "unstable_n_H as one JSON object")
     te.set_defaults(func=_cmd_thermo)
+    th = tsub.add_parser("history", help="temperature of gas at fixed density against time",
+                         description="One-zone cooling: the temperature of gas held at each density n_H, from "
+                                     "--temperature, after each of --times (exact isochoric integration of the "
+                                     "cooling and heating; docs/cooling.md §13).")
+    th.add_argument("--n-H", dest="n_H", type=float, nargs="+", required=True, help="densities [cm^-3]")
+    th.add_argument("--times", type=float, nargs="+", default=[5.0, 10.0, 15.0, 20.0, 30.0], help="[Myr]")
+    th.add_argument("--temperature", type=float, default=1.0e4, help="initial temperature [K] (default 1e4)")
+    th.add_argument("--model", choices=("dm72", "ki02"), default="dm72", help="as for thermo equilibrium")
+    th.add_argument("--config", help="take the model, its parameters and the adiabatic index from this run config")
+    th.add_argument("--json", action="store_true", help="print one JSON object per density")
+    th.set_defaults(func=_cmd_thermo_history)
 
     ph = sub.add_parser("phase", help="temperature-density phase diagrams of ISM snapshots",
                         description="Mass-weighted T-n_H diagrams of snapshots (with the equilibrium curve), the "

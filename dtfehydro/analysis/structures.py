@@ -25,7 +25,7 @@ from scipy.sparse.csgraph import connected_components
 from ..mesh.tessellation import delaunay
 from ..mesh.voronoi import EDGES
 
-__all__ = ["SHAPES", "SHAPE_MIN", "Structures", "find_structures", "structure_summary"]
+__all__ = ["SHAPES", "SHAPE_MIN", "Structures", "find_structures", "mass_weighted_median", "structure_summary"]
 
 SHAPES = ("clump", "filament", "sheet", "unresolved")
 #: Fewest members whose inertia tensor is given a shape.
@@ -133,9 +133,20 @@ def find_structures(positions, masses, density, box=None, *, threshold=10.0, tem
                       centre, axes, shape, label, int(isolated.sum()), float(m[isolated].sum()), float(m.sum()))
 
 
+def mass_weighted_median(members, mass):
+    """Particles of the structure that holds the median unit of structure mass: half the mass in structures
+    lies in structures with at least this many particles (0 without structures)."""
+    if not len(members):
+        return 0
+    order = np.argsort(members, kind="stable")
+    cumulative = np.cumsum(mass[order])
+    return int(members[order][np.searchsorted(cumulative, 0.5 * cumulative[-1])])
+
+
 def structure_summary(st: Structures) -> dict:
-    """JSON-ready numbers: count, particles per structure, shapes and mass fractions."""
+    """JSON-ready numbers: count, particles per structure (by number and by mass), shapes and mass fractions."""
     n = st.members
+    in_structures = st.mass.sum()
     out = {
         "structures": int(len(n)),
         "particles_median": float(np.median(n)) if len(n) else 0.0,
@@ -143,6 +154,8 @@ def structure_summary(st: Structures) -> dict:
         "particles_max": int(n.max()) if len(n) else 0,
         "particles_quartiles": [float(v) for v in np.percentile(n, [25, 75])] if len(n) else [0.0, 0.0],
         "resolved_32": int(np.sum(n >= 32)),
+        "particles_mass_median": mass_weighted_median(n, st.mass),
+        "resolved_32_mass_fraction": float(st.mass[n >= 32].sum() / in_structures) if len(n) else 0.0,
         "mass_fraction": float(st.mass.sum() / st.total_mass),
         "isolated_particles": int(st.isolated),
         "isolated_mass_fraction": st.isolated_mass / st.total_mass,

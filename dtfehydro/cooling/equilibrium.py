@@ -11,7 +11,7 @@ from numba import njit
 from .rates import get_model, net_cooling
 
 __all__ = ["T_EQ_RANGE", "SUMMARY_GRID", "equilibrium_temperature", "EquilibriumCurve", "equilibrium_curve",
-           "two_phase", "equilibrium_summary"]
+           "two_phase", "bistable_range", "equilibrium_summary"]
 
 T_EQ_RANGE = (10.0, 4.0e4)           # K, bracket of the equilibrium solver
 SUMMARY_GRID = np.logspace(-2.0, 4.0, 121)   # n_H grid of equilibrium_summary, 20 points per decade
@@ -73,8 +73,9 @@ def equilibrium_temperature(n_H, model="dm72", branch: str = "warm") -> np.ndarr
 
     Only roots that are stable at fixed density count (net cooling rises through zero with T).  If there are
     several, ``branch="warm"`` returns the highest (the one gas cooling from high T settles on) and
-    ``branch="cold"`` the lowest; both models here have a single root for 0.01 <= n_H <= 1e4.  NaN where no
-    equilibrium lies in the bracket.
+    ``branch="cold"`` the lowest; the default ``dm72`` and ``ki02`` have a single root for 0.01 <= n_H <= 1e4, the
+    case study's preset two in a narrow range (:func:`bistable_range`).  NaN where no equilibrium lies in the
+    bracket.
     """
     if branch not in ("warm", "cold"):
         raise ValueError(f"branch must be 'warm' or 'cold', got {branch!r}")
@@ -170,6 +171,39 @@ def two_phase(curve: EquilibriumCurve, pressure_over_k=None) -> dict | None:
     return out
 
 
+def _bistable(model, n):
+    """Whether gas at fixed density n_H has two distinct stable equilibria (a warm and a cold one)."""
+    warm = equilibrium_temperature(n, model, "warm")
+    return warm > 1.01 * equilibrium_temperature(n, model, "cold")
+
+
+def bistable_range(model="dm72", n_grid=SUMMARY_GRID):
+    """(low, high) [cm^-3]: the densities at which gas at fixed density has a warm and a cold stable equilibrium.
+
+    Above ``high`` the warm equilibrium is gone and gas at fixed density cools to the cold branch from any
+    temperature; just above it the net cooling of the warm gas is close to zero, so the cooling is slow and
+    very sensitive to n_H (docs/cooling.md §13). Edges between grid points by bisection (to 1e-6 relative);
+    the outermost edges if there are several intervals; None if there is none on ``n_grid``.
+    """
+    n = np.asarray(n_grid, dtype=np.float64)
+    two = np.flatnonzero(_bistable(model, n))
+    if not len(two):
+        return None
+
+    def edge(a, b, inside_at_a):
+        while b / a - 1.0 > 1e-6:
+            mid = math.sqrt(a * b)
+            if bool(_bistable(model, mid)) == inside_at_a:
+                a = mid
+            else:
+                b = mid
+        return a if inside_at_a else b
+
+    low = edge(n[two[0] - 1], n[two[0]], False) if two[0] > 0 else n[0]
+    high = edge(n[two[-1]], n[two[-1] + 1], True) if two[-1] < len(n) - 1 else n[-1]
+    return float(low), float(high)
+
+
 def equilibrium_summary(model="dm72") -> dict:
     """JSON-ready equilibrium curve on a log grid 0.01 - 1e4 cm^-3 (missing values are None)."""
     c = equilibrium_curve(SUMMARY_GRID, model)
@@ -185,4 +219,5 @@ def equilibrium_summary(model="dm72") -> dict:
         "P_max_over_k": clean(c.P_max_over_k),
         "unstable_n_H": None if c.unstable_n_H is None else [float(v) for v in c.unstable_n_H],
         "two_phase": two_phase(c),
+        "bistable_n_H": bistable_range(model),
     }

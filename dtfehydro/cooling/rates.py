@@ -255,7 +255,7 @@ def net_cooling(kind, n, T, p):
 def _evaluate(model, n_H, T) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     m = get_model(model)
     n, t = np.broadcast_arrays(np.asarray(n_H, dtype=np.float64), np.asarray(T, dtype=np.float64))
-    out = _rates_array(m.kind, np.ascontiguousarray(n).ravel(), np.ascontiguousarray(t).ravel(), m.params)
+    out = _rates_array(m.kind, np.array(n).ravel(), np.array(t).ravel(), m.params)   # copies, not broadcast views
     return tuple(out[k].reshape(n.shape) for k in range(3))
 
 

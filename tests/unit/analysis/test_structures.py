@@ -1,7 +1,7 @@
 """The structure finder on planted structures of known size and shape (docs/structures.md)."""
 import numpy as np
 
-from dtfehydro.analysis.structures import SHAPES, find_structures, structure_summary
+from dtfehydro.analysis.structures import SHAPES, find_structures, mass_weighted_median, structure_summary
 
 
 def planted(seed=3):
@@ -38,6 +38,29 @@ def test_planted_structures_are_found_with_their_shapes():
     assert np.isclose(summary["mass_fraction"], 900 / n)
     assert summary["shapes"]["sheet"]["count"] == 1
     assert (st.label >= 0).sum() == 900
+
+
+def test_many_small_groups_move_the_median_by_number_not_by_mass():
+    """Twenty planted pairs of dense points: the median by number falls to 2, while half the structure mass
+    stays in structures of >= 300 particles (the median by mass) and 900 of the 940 particles are in
+    structures of >= 32."""
+    x, rho = planted()
+    rng = np.random.default_rng(7)
+    centres = np.empty((0, 3))
+    while len(centres) < 20:  # apart from each other and from the planted structures (periodic distances)
+        c = rng.random(3)
+        d = np.concatenate([centres, x[rho > 10]]) - c
+        if np.all(np.linalg.norm(d - np.round(d), axis=1) > 0.2):
+            centres = np.vstack([centres, c])
+    pairs = (np.repeat(centres, 2, axis=0) + rng.normal(0.0, 1e-3, (40, 3))) % 1.0
+    x = np.concatenate([x, pairs])
+    rho = np.concatenate([rho, np.full(40, 100.0)])
+    m = np.full(len(x), 1.0 / len(x))
+    summary = structure_summary(find_structures(x, m, rho, np.ones(3), threshold=10.0))
+    assert summary["structures"] == 23 and summary["particles_median"] == 2
+    assert summary["particles_mass_median"] == 300
+    assert np.isclose(summary["resolved_32_mass_fraction"], 900 / 940)
+    assert mass_weighted_median(np.array([]), np.array([])) == 0
 
 
 def test_two_dimensional_filament_and_clump_and_1d_refused():
@@ -81,6 +104,7 @@ def test_structures_command(tmp_path, capsys):
     assert main(["structures", path, "--json"]) == 0
     rows = json.loads(capsys.readouterr().out)
     assert rows[0]["structures"] == 3 and rows[0]["particles_max"] == 400 and rows[0]["isolated_particles"] == 1
+    assert rows[0]["particles_mass_median"] == 300 and rows[0]["resolved_32_mass_fraction"] == 1.0
     assert main(["structures", path, "--threshold", "-1"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--threshold" in err[0]

@@ -143,7 +143,8 @@ def test_thermo_equilibrium_json(tmp_path, cli):
     out = cli("thermo", "equilibrium", "--model", "ki02", "--json", "--out", str(tmp_path / "eq.png"))
     assert out.returncode == 0, out.stderr
     res = json.loads(out.stdout)
-    assert set(res) == {"n_H", "T_eq", "P_eq_over_k", "P_min_over_k", "P_max_over_k", "unstable_n_H", "two_phase"}
+    assert set(res) == {"n_H", "T_eq", "P_eq_over_k", "P_min_over_k", "P_max_over_k", "unstable_n_H", "two_phase",
+                        "bistable_n_H"}
     assert abs(res["P_max_over_k"] / 5007 - 1) < 5e-3 and abs(res["P_min_over_k"] / 1597 - 1) < 5e-3
     warm, cold = res["two_phase"]["warm"], res["two_phase"]["cold"]      # at P/k = sqrt(1597 x 5007) = 2828
     assert warm[0] < 0.99 < 8.68 < cold[0] and warm[1] > 5000 and cold[1] < 200

@@ -58,7 +58,8 @@ def test_dm72_puts_initial_density_inside_unstable_range():
 @pytest.mark.parametrize("model", ["dm72", "ki02"])
 def test_equilibrium_summary_and_plot(model, tmp_path):
     s = equilibrium.equilibrium_summary(model)
-    assert list(s) == ["n_H", "T_eq", "P_eq_over_k", "P_min_over_k", "P_max_over_k", "unstable_n_H", "two_phase"]
+    assert list(s) == ["n_H", "T_eq", "P_eq_over_k", "P_min_over_k", "P_max_over_k", "unstable_n_H", "two_phase",
+                       "bistable_n_H"]
     assert s["n_H"][0] == pytest.approx(0.01) and s["n_H"][-1] == pytest.approx(1e4)
     assert len(s["n_H"]) == len(s["T_eq"]) == len(s["P_eq_over_k"])
     assert all(isinstance(v, float) for v in s["T_eq"])
