@@ -21,6 +21,7 @@ update is a convex combination of the old energies (no new extrema, u stays posi
 the hydro time step, absorb the stiffness of close pairs.
 """
 import numpy as np
+from numba import njit
 
 from ..parameters import Key, non_negative, positive
 from ..units import K_B, M_H
@@ -105,21 +106,44 @@ class ThermalConduction:
         i, j, G = scheme.conductances(geo)
         coef = _pair_coefficients(i, j, G, self.chi(u))
         n = self._substeps(m, _pair_sum(i, j, coef, coef, len(u)), dt, minimum)
-        h = dt / n
+        h_over_m = (dt / n) / m
+        at_floor = self._at_floor(u)
         for k in range(n):
-            if k:
+            if k and not (at_floor and self._at_floor(u)):  # chi changes only where kappa is above its floor
                 coef = _pair_coefficients(i, j, G, self.chi(u))
-            flux = coef * (u[j] - u[i])
-            u = u + _pair_sum(i, j, flux, -flux, len(u)) * (h / m)
+                at_floor = self._at_floor(u)
+            u = _substep(i, j, coef, u, h_over_m)
             if refresh is not None:
                 u = refresh(u)
         return u
+
+    def _at_floor(self, u):
+        """True when every particle's kappa is kappa_floor, so that chi(u) is the same array for any such u: the
+        test uses the operations of :func:`conductivity` on the largest u (all of them monotonic)."""
+        return bool(self.kappa_0 * np.sqrt(u.max() * self._T_per_u) < self.kappa_floor)
 
 
 def _pair_coefficients(i, j, G, chi):
     """G_ij chi_ij, chi_ij the harmonic mean of chi_i and chi_j (0 where both vanish)."""
     a, b = chi[i], chi[j]
     return G * np.divide(2.0 * a * b, a + b, out=np.zeros_like(a), where=a + b > 0.0)
+
+
+@njit(cache=True)
+def _substep(i, j, coef, u, h_over_m):
+    """One explicit sub-step, u + (sum of the pair fluxes coef (u_j - u_i)) h/m, the fluxes added up in pair order
+    on i and on j separately as :func:`_pair_sum` does, so that the result is its bits."""
+    n = len(u)
+    on_i = np.zeros(n)
+    on_j = np.zeros(n)
+    for p in range(len(i)):
+        flux = coef[p] * (u[j[p]] - u[i[p]])
+        on_i[i[p]] += flux
+        on_j[j[p]] += -flux
+    out = np.empty(n)
+    for k in range(n):
+        out[k] = u[k] + (on_i[k] + on_j[k]) * h_over_m[k]
+    return out
 
 
 def _pair_sum(i, j, on_i, on_j, n):

@@ -90,3 +90,32 @@ def test_config_section():
     assert make_conduction({**cfg["Conduction"], "model": "none"}, 5 / 3, 1.27, UnitSystem()) is None
     cond = make_conduction({**cfg["Conduction"], "model": "neutral"}, 5 / 3, 1.27, UnitSystem())
     assert isinstance(cond, ThermalConduction)
+
+
+@pytest.mark.parametrize("T_hot", [5.0e3, 1.0e13])
+def test_substeps_are_the_pair_sums_recomputed_every_substep(T_hot):
+    """``apply`` against the plain loop (chi and its harmonic means recomputed in every sub-step, fluxes summed by
+    np.bincount), bitwise: with every kappa at its floor (T <= 5000 K, where chi is kept between sub-steps) and
+    with hot particles whose kappa_0 T^1/2 exceeds the floor (T up to 1e13 K, where it is recomputed)."""
+    x = jittered_lattice(n=8)
+    n = len(x)
+    m = np.full(n, 1.0 / n)
+    scheme = DTFEScheme(5.0 / 3.0)
+    geo = scheme.geometry(x, m, np.ones(3))
+    units = UnitSystem(1.0, 1.0, 1.0)
+    cond = ThermalConduction(2.5e3, 2.5e9, 5.0 / 3.0, 1.27, units)
+    T = np.where(x[:, 0] < 0.5, 100.0, T_hot) * (1.0 + 0.1 * np.sin(K * x[:, 1]))
+    u0 = T / cond._T_per_u
+    dt = 20.0 * float(np.min(m / pair_exchange(*scheme.conductances(geo), cond.chi(u0), u0)[1]))
+    assert cond.substeps(scheme, geo, m, u0, dt) > 5
+    i, j, G = scheme.conductances(geo)
+    u = u0
+    steps = cond.substeps(scheme, geo, m, u0, dt)
+    for _ in range(steps):
+        chi = cond.chi(u)
+        coef = G * np.divide(2.0 * chi[i] * chi[j], chi[i] + chi[j], out=np.zeros(len(i)), where=chi[i] + chi[j] > 0)
+        flux = coef * (u[j] - u[i])
+        u = u + (np.bincount(i, weights=flux, minlength=n) + np.bincount(j, weights=-flux, minlength=n)) * (
+            (dt / steps) / m)
+    assert cond._at_floor(u0) == (T_hot < 1e12)
+    np.testing.assert_array_equal(cond.apply(scheme, geo, m, u0, dt), u)
