@@ -18,9 +18,14 @@ def output_times(t_begin, first, delta, t_end):
         Ascending times, the last one t_end.
     """
     k = np.arange(int(np.floor((t_end - first) / delta + 1e-9)) + 1)
-    tol = 1e-12 * max(1.0, abs(t_end))
+    tol = _tolerance(t_end)
     times = [float(t) for t in first + k * delta if t >= t_begin - tol and t < t_end - tol]
     return times + [t_end]
+
+
+def _tolerance(t):
+    """Times closer than this to t are t (round-off)."""
+    return 1e-12 * max(1.0, abs(t))
 
 
 def step_towards(dt, remaining):
@@ -52,8 +57,9 @@ class Schedule:
     def __init__(self, cfg, t, info, restarted):
         ti, sn = cfg["TimeIntegration"], cfg["Snapshots"]
         times = output_times(ti["time_begin"], sn["time_first"], sn["delta_time"], ti["time_end"])
-        # a checkpoint is written after the outputs of its step, so a restart continues after its time
-        self.outputs = [x for x in times if x > t] if restarted else times
+        # a checkpoint is written after the outputs of its step, so a restart continues after its time, and
+        # after a time that only rounding puts past it (3 x 0.1 for a run that ended at 0.3)
+        self.outputs = [x for x in times if x > t + _tolerance(t)] if restarted else times
         self.statistics_dt = cfg["Statistics"]["delta_time"]
         self.next_statistics = float(info.get("next_statistics_time", t))
         self.checkpoint_dt = cfg["Restarts"]["delta_time"]
@@ -62,7 +68,7 @@ class Schedule:
 
     def output_now(self, t):
         """Is the next snapshot time t itself (to round-off)?"""
-        return bool(self.outputs) and abs(self.outputs[0] - t) <= 1e-12 * max(1.0, abs(t))
+        return bool(self.outputs) and abs(self.outputs[0] - t) <= _tolerance(t)
 
     def statistics_due(self, t):
         """Is a statistics line due at time t (every step when Statistics:delta_time is 0)?"""

@@ -202,3 +202,19 @@ def test_restart_continues_the_switches_exactly(tmp_path, scheme):
     assert _same(tmp_path / "full" / "snapshot_0002.hdf5", tmp_path / "again" / "snapshot_0002.hdf5")
     a, b = read_snapshot(tmp_path / "full" / "snapshot_0002.hdf5"), read_snapshot(tmp_path / "again" / "snapshot_0002.hdf5")
     assert all(np.array_equal(a.extra[k], b.extra[k]) for k in sim.state.aux)
+
+
+def test_extending_a_run_whose_end_is_a_rounded_snapshot_time(tmp_path):
+    """time_end 0.3 with snapshots every 0.1: the schedule's third snapshot time is 3 x 0.1 = 0.30000000000000004,
+    one rounding step past the end. ``restart --until`` must not take a step to it (a step of 6e-17, below
+    dt_min): that snapshot was written at the end of the first run, and the continued run writes the next one."""
+    path = _config(tmp_path, "sph", TimeIntegration={"time_end": 0.3}, Snapshots={"delta_time": 0.1},
+                   Restarts={"delta_time": 0.0})
+    Simulation(load_config(path), output_dir=str(tmp_path / "r"), progress=False).run()
+    last = ckpt.checkpoint_files(tmp_path / "r" / "restart")[-1]
+    assert read_snapshot(str(tmp_path / "r" / "snapshot_0003.hdf5")).time == 0.3
+    cont = Simulation.from_checkpoint(last, until=0.4, progress=False)
+    cont.run()
+    assert cont.state.t == 0.4
+    assert read_snapshot(str(tmp_path / "r" / "snapshot_0004.hdf5")).time == 0.4
+    assert not (tmp_path / "r" / "snapshot_0005.hdf5").exists()
