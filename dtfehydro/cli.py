@@ -247,7 +247,7 @@ def _cmd_thermo_history(args):
     times = args.times
     T = temperature_history(args.n_H, (times * u.Myr).to_value(u.s), model, args.temperature, mu=mu, gamma=gamma,
                             X_H=x_h)
-    rows = [{"n_H": float(n), "time_Myr": [float(t) for t in times], "T": [float(v) for v in row]}
+    rows = [{"n_H": float(n), "time_Myr": times, "T": [float(v) for v in row]}
             for n, row in zip(args.n_H, T)]
     if args.json:
         print(json.dumps(rows, indent=2))

@@ -156,7 +156,7 @@ def structure_summary(st: Structures) -> dict:
         "resolved_32": int(np.sum(n >= 32)),
         "particles_mass_median": mass_weighted_median(n, st.mass),
         "resolved_32_mass_fraction": float(st.mass[n >= 32].sum() / in_structures) if len(n) else 0.0,
-        "mass_fraction": float(st.mass.sum() / st.total_mass),
+        "mass_fraction": float(in_structures / st.total_mass),
         "isolated_particles": int(st.isolated),
         "isolated_mass_fraction": st.isolated_mass / st.total_mass,
         "shapes": {},

@@ -109,9 +109,10 @@ class ThermalConduction:
         h_over_m = (dt / n) / m
         at_floor = self._at_floor(u)
         for k in range(n):
-            if k and not (at_floor and self._at_floor(u)):  # chi changes only where kappa is above its floor
-                coef = _pair_coefficients(i, j, G, self.chi(u))
-                at_floor = self._at_floor(u)
+            if k:
+                was_at_floor, at_floor = at_floor, self._at_floor(u)
+                if not (was_at_floor and at_floor):  # chi changes only where kappa is above its floor
+                    coef = _pair_coefficients(i, j, G, self.chi(u))
             u = _substep(i, j, coef, u, h_over_m)
             if refresh is not None:
                 u = refresh(u)
