@@ -329,6 +329,16 @@ def _print_kinetic(result):
         print(f"{k:40s} {v}")
 
 
+def _print_threads(result):
+    k = result["threads"]
+    print(f"{result['n']} random periodic points in {result['dim']}D, 1 against {k} numba threads, "
+          f"{result['repeat']} runs each, alternating")
+    for r in result["rows"]:
+        print(f"{r['stage']:38s} median {r['median, 1 thread [s]']:.3f} s / {r[f'median, {k} threads [s]']:.3f} s, "
+              f"speed-up {r['speed-up']:.2f}, efficiency {r['efficiency']:.2f} "
+              f"(pairs {' '.join(f'{e:.2f}' for e in r['efficiency of each pair'])})")
+
+
 def _print_stages(result):
     for k, v in result["stages"].items():
         print(f"{k:40s} {v:9.3f} s")
@@ -350,6 +360,12 @@ def _cmd_bench(args):
     if args.what == "scaling":
         rows = bench_scaling(tuple(args.n), tuple(args.dim), steps=args.steps, seed=args.seed, plot=args.out)
         print(json.dumps(rows, indent=2)) if args.json else _print_scaling(rows, args.out)
+        return 0
+    if args.what == "threads":
+        from .bench.threads import bench_threads
+
+        result = bench_threads(args.n, args.dim, repeat=args.repeat, seed=args.seed, threads=args.threads)
+        print(json.dumps(result, indent=2)) if args.json else _print_threads(result)
         return 0
     if args.what == "kinetic":
         result = bench_kinetic(args.n, steps=args.steps, seed=args.seed, flow=args.flow, dim=args.dim)
@@ -575,7 +591,7 @@ def _add_ism_commands(sub):
 
 
 def _add_bench_commands(sub):
-    """bench density, step, noise, kinetic, grid, scaling."""
+    """bench density, step, noise, threads, kinetic, grid, scaling."""
     b = sub.add_parser("bench", help="benchmarks", description="Benchmarks of the pipeline stages.")
     bsub = b.add_subparsers(dest="what", required=True, metavar="WHAT")
     bd = bsub.add_parser("density", help="DTFE and SPH density pipeline vs the plain-scipy baseline",
@@ -606,6 +622,15 @@ def _add_bench_commands(sub):
     bn.add_argument("--dim", type=int, choices=(2, 3), default=3)
     bn.add_argument("--steps", type=int, default=2, help="timed steps per method (default 2)")
     _bench_options(bn)
+    bt = bsub.add_parser("threads", help="parallel efficiency of the triangulation and the DTFE densities",
+                         description="The periodic Bowyer-Watson triangulation and the whole DTFE density pipeline "
+                                     "of the same random points on 1 and on several numba threads, alternating; "
+                                     "medians, speed-up and parallel efficiency (speed-up / threads).")
+    bt.add_argument("--n", type=int, default=256000)
+    bt.add_argument("--dim", type=int, choices=(2, 3), default=3)
+    bt.add_argument("--repeat", type=int, default=5, help="runs on each thread count (default 5)")
+    bt.add_argument("--threads", type=int, default=None, help="the thread count against 1 (default: all of numba's)")
+    _bench_options(bt)
     bk = bsub.add_parser("kinetic", help="kinetic re-triangulation against rebuilding, at CFL-limited moves",
                          description="Positions from DTFE hydro steps (CFL time step) of random periodic particles "
                                      "in a smooth Mach 1 flow (or uncorrelated Mach 0.1 velocities), tessellated by "

@@ -35,3 +35,24 @@ def test_bench_kinetic_compares_with_rebuilds():
     summary = result["summary"]
     assert summary["all equal to the rebuild"] and summary["kinetic updates / steps"] == "2/2"
     assert all(r["flips"] > 0 and 0 < r["mean move [spacings]"] < 0.2 for r in result["steps"])
+
+
+def test_bench_threads_alternates_thread_counts_and_restores_the_count():
+    """Both stages are timed on 1 and 2 threads, each repeat, with the efficiency = speed-up / 2 of the medians;
+    the process's thread count is what it was; fewer than 2 threads is a clear error."""
+    import numba
+    import pytest
+
+    from dtfehydro.bench.threads import bench_threads
+
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("one numba thread on this machine")
+    before = numba.get_num_threads()
+    result = bench_threads(3000, 2, repeat=2, threads=2)
+    assert numba.get_num_threads() == before
+    assert [r["stage"] for r in result["rows"]] == ["triangulation, bowyer-watson", "DTFE density pipeline, dtfe_density"]
+    for r in result["rows"]:
+        assert len(r["1 thread [s]"]) == len(r["2 threads [s]"]) == len(r["efficiency of each pair"]) == 2
+        assert r["efficiency"] == pytest.approx(0.5 * r["median, 1 thread [s]"] / r["median, 2 threads [s]"], abs=2e-3)
+    with pytest.raises(ValueError, match="NUMBA_NUM_THREADS"):
+        bench_threads(3000, 2, threads=1)
