@@ -232,7 +232,7 @@ def _kept(ext, lo, hi, box, ghosts):
     circumradius); ghosts = (connectivity coordinates, particle positions, noise, particle, image) of the ghost
     points."""
     moved, x, noise, orig, img = ghosts
-    keep, need = _kept_mask(moved, ext, float(lo), float(hi), np.asarray(box, dtype=np.float64), x, noise, orig, img)
+    keep, need = _kept_mask(moved, ext, float(lo), float(hi), np.array(box, dtype=np.float64), x, noise, orig, img)
     return ext[keep], need
 
 
