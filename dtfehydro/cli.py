@@ -598,8 +598,7 @@ def _add_bench_commands(sub):
                          description="Per-stage wall times of the DTFE and SPH density pipelines, and the plain "
                                      "scipy baseline (15%% ghost copies + scipy Delaunay + np.add.at) in the same run; the "
                                      "SPH density against a scipy cKDTree k-NN query and pynbody's SPH density.")
-    bd.add_argument("--n", type=int, default=64000)
-    bd.add_argument("--dim", type=int, choices=(2, 3), default=3)
+    _bench_size(bd)
     bd.add_argument("--npix", type=int, default=256)
     bd.add_argument("--repeat", type=int, default=3,
                     help="SPH density and its anchors (cKDTree query, pynbody): best of REPEAT runs (default 3)")
@@ -608,8 +607,7 @@ def _add_bench_commands(sub):
                          description="Wall time per kick-drift-kick step of the DTFE and SPH schemes on the same "
                                      "uniform random periodic particles (Mach ~0.1 random flow), split into "
                                      "geometry, forces, energy equation and time step (seconds per step).")
-    bs.add_argument("--n", type=int, default=64000)
-    bs.add_argument("--dim", type=int, choices=(1, 2, 3), default=3)
+    _bench_size(bs, dims=(1, 2, 3))
     bs.add_argument("--steps", type=int, default=3, help="timed steps per scheme (default 3)")
     bs.add_argument("--memory", action="store_true",
                     help="also measure the peak memory of one DTFE step in a fresh process")
@@ -618,16 +616,14 @@ def _add_bench_commands(sub):
                          description="Wall time per hydro step of the DTFE scheme with each noise-control method "
                                      "(docs/noise.md) alone and combined, of the VPH scheme and of the SPH scheme, on "
                                      "the random flow of bench step.")
-    bn.add_argument("--n", type=int, default=64000)
-    bn.add_argument("--dim", type=int, choices=(2, 3), default=3)
+    _bench_size(bn)
     bn.add_argument("--steps", type=int, default=2, help="timed steps per method (default 2)")
     _bench_options(bn)
     bt = bsub.add_parser("threads", help="parallel efficiency of the triangulation and the DTFE densities",
                          description="The periodic Bowyer-Watson triangulation and the whole DTFE density pipeline "
                                      "of the same random points on 1 and on several numba threads, alternating; "
                                      "medians, speed-up and parallel efficiency (speed-up / threads).")
-    bt.add_argument("--n", type=int, default=256000)
-    bt.add_argument("--dim", type=int, choices=(2, 3), default=3)
+    _bench_size(bt, n=256000)
     bt.add_argument("--repeat", type=int, default=5, help="runs on each thread count (default 5)")
     bt.add_argument("--threads", type=int, default=None, help="the thread count against 1 (default: all of numba's)")
     _bench_options(bt)
@@ -635,8 +631,7 @@ def _add_bench_commands(sub):
                          description="Positions from DTFE hydro steps (CFL time step) of random periodic particles "
                                      "in a smooth Mach 1 flow (or uncorrelated Mach 0.1 velocities), tessellated by "
                                      "a kinetic update of the previous step and by a rebuild; times and equality.")
-    bk.add_argument("--n", type=int, default=64000)
-    bk.add_argument("--dim", type=int, choices=(2, 3), default=3)
+    _bench_size(bk)
     bk.add_argument("--steps", type=int, default=5, help="hydro steps (default 5)")
     bk.add_argument("--flow", choices=("smooth", "random"), default="smooth")
     _bench_options(bk)
@@ -657,6 +652,12 @@ def _add_bench_commands(sub):
     bc.add_argument("--steps", type=int, default=1, help="timed steps per scheme (default 1)")
     bc.add_argument("--out", default="runs/bench/scaling.png", help="plot path (default runs/bench/scaling.png)")
     _bench_options(bc)
+
+
+def _bench_size(parser, n=64000, dims=(2, 3)):
+    """--n (particles) and --dim (default 3) of a benchmark."""
+    parser.add_argument("--n", type=int, default=n)
+    parser.add_argument("--dim", type=int, choices=dims, default=3)
 
 
 def _bench_options(parser):

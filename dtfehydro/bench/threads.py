@@ -9,6 +9,7 @@ import numpy as np
 from ..estimators.dtfe import dtfe_density
 from ..mesh.tessellation import delaunay
 from ..morton import morton_order
+from ..threads import numba_threads
 
 
 def bench_threads(n, dim, repeat=5, seed=0, threads=None):
@@ -29,18 +30,14 @@ def bench_threads(n, dim, repeat=5, seed=0, threads=None):
               "DTFE density pipeline, dtfe_density": lambda: dtfe_density(x, m, box)}
     counts = (1, threads)
     seconds = {name: {k: [] for k in counts} for name in stages}
-    before = numba.get_num_threads()
-    try:
-        for name, run in stages.items():
-            run()  # compiled and warm before the timings
-            for _ in range(repeat):
-                for k in counts:
-                    numba.set_num_threads(k)
+    for name, run in stages.items():
+        run()  # compiled and warm before the timings
+        for _ in range(repeat):
+            for k in counts:
+                with numba_threads(k):
                     t0 = time.perf_counter()
                     run()
                     seconds[name][k].append(time.perf_counter() - t0)
-    finally:
-        numba.set_num_threads(before)
     rows = []
     for name, t in seconds.items():
         one, many = float(np.median(t[1])), float(np.median(t[threads]))

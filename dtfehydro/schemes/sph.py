@@ -22,13 +22,13 @@ equations are not the variable-h Lagrangian ones, so the discretisation error go
 """
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 from numba import njit, prange
 
 from ..estimators.kernels import m4_dwdr, neighbour_number
 from ..estimators.sph import hk89_density
 from ..parameters import Key, positive
+from ..threads import numba_threads
 from .base import ForceTerms, HydroScheme
 from .keys import BALSARA_KEYS, MONAGHAN_KEYS, SHOCK_SWITCH_KEYS
 from .switches import VISCOSITY_SWITCH, ShockSwitch, balsara_factors
@@ -223,12 +223,8 @@ def _run(kernel, npair, *args):
     """Call a prange pair kernel, on a single thread for fewer than PARALLEL_MIN_PAIRS pairs."""
     if npair >= PARALLEL_MIN_PAIRS:
         return kernel(*args)
-    threads = numba.get_num_threads()
-    numba.set_num_threads(1)
-    try:
+    with numba_threads(1):
         return kernel(*args)
-    finally:
-        numba.set_num_threads(threads)
 
 
 def _pair_sum(geo, on_i, on_j):

@@ -25,23 +25,12 @@ from ..io import checkpoint as ckpt
 from ..io.snapshot import Snapshot, write_snapshot
 from ..io.statistics import RunLogs
 from ..schemes import make_scheme
+from ..threads import numba_threads, run_threads
 from ..units import UnitSystem, temperature_from_internal_energy
 from .initial import checkpoint_config, initial_snapshot, run_dir_of, start_info, state_of
 from .schedule import Schedule, step_towards
 
 log = logging.getLogger("dtfehydro")
-
-#: Particles per numba thread: a run of n particles uses at most max(1, n // PARTICLES_PER_THREAD) threads. Small
-#: parallel regions do not pay, and while another process also uses a core each region waits for the thread
-#: scheduled there. configs/sod_1d.yaml (1,600 particles): 5.5-6.7 s on 1 thread and 5.3-8.0 s on 2 on an idle
-#: 2-core machine, but 700 s on 2 threads and 4.6 s on 1 with the other core busy; the bits are the same.
-PARTICLES_PER_THREAD = 10_000
-
-
-def run_threads(n, available):
-    """The numba threads a run of n particles (on this process) uses, of the ``available`` ones."""
-    return max(1, min(int(available), int(n) // PARTICLES_PER_THREAD))
-
 
 class Interrupted(RuntimeError):
     """The run was stopped by a signal after writing a checkpoint."""
@@ -248,9 +237,13 @@ class Simulation:
         st = self.state
         log.info("%s %s: %d particles, %dD, scheme %s, t = %g -> %g", "restart" if self.restarted else "run",
                  self.run_name, len(st.m), st.x.shape[1], self.scheme.name, st.t, self.time_end)
-        threads = numba.get_num_threads()
-        numba.set_num_threads(run_threads(len(st.m), threads))
-        log.info("numba threads: %d of %d", numba.get_num_threads(), threads)
+        with numba_threads(run_threads(len(st.m), numba.get_num_threads())) as available:
+            log.info("numba threads: %d of %d", numba.get_num_threads(), available)
+            return self._advance_to_end()
+
+    def _advance_to_end(self):
+        """The steps of :meth:`run`, with their outputs, checkpoints, signals and progress bar."""
+        st = self.state
         wall0 = wall_ckpt = time.perf_counter()
         handlers = {s: signal.signal(s, self._on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
         bar = self._progress_bar()
@@ -270,5 +263,4 @@ class Simulation:
             raise RuntimeError(f"{exc}; state written to {path}") from None
         finally:
             self._close(handlers, bar, wall0)
-            numba.set_num_threads(threads)
         return self.snapshots

@@ -7,7 +7,7 @@ PACKAGE = pathlib.Path(__file__).resolve().parents[2] / "dtfehydro"
 
 #: Top-level modules and packages of dtfehydro by layer, lowest first.
 LAYERS = [
-    {"units", "morton", "periodic", "timing", "version"},
+    {"units", "morton", "periodic", "threads", "timing", "version"},
     {"validation"},
     {"parameters"},
     {"mesh", "io"},

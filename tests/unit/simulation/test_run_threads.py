@@ -4,7 +4,8 @@ import pytest
 import yaml
 
 from dtfehydro.config import load_config
-from dtfehydro.simulation.driver import PARTICLES_PER_THREAD, Simulation, run_threads
+from dtfehydro.simulation.driver import Simulation
+from dtfehydro.threads import PARTICLES_PER_THREAD, run_threads
 
 
 def test_threads_follow_the_particle_number():
