@@ -64,13 +64,14 @@ def _exact_sign(x, lifted):
 
 
 @njit(cache=True)
-def _exact(p, ids, lifted):
-    """Exact sign for the points p[ids] (first row the reference point), in object mode."""
+def _exact(p, ids):
+    """Exact sign for the points p[ids] (first row the reference point), in object mode: the orientation for
+    D + 1 points, the lifted in-sphere determinant for D + 2."""
     x = np.empty((ids.shape[0], p.shape[1]))
     for k in range(ids.shape[0]):
         x[k] = p[ids[k]]
     with objmode(s="int64"):
-        s = _exact_sign(x, lifted)
+        s = _exact_sign(x, x.shape[0] == x.shape[1] + 2)
     return s
 
 
@@ -114,15 +115,24 @@ def orient_filtered(p, i0, i1, i2, i3):
     return 1 if det > bound else (-1 if det < -bound else 0)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def orient(p, i0, i1, i2, i3):
-    """Sign of det[x_k - x_0] of the points p[i0], ..., p[iD] (i3 unused in 2D), exact."""
+    """Sign of det[x_k - x_0] of the points p[i0], ..., p[iD] (i3 unused in 2D), exact.
+
+    Inlined, and the ids cast to int64, so that every caller (int32 vertex ids, int64 indices, constants) reaches
+    the one compiled signature of :func:`_orient_exact`: numba would compile one per mix of argument types, six of them
+    in a fresh install's compilation."""
+    return _orient_exact(p, np.int64(i0), np.int64(i1), np.int64(i2), np.int64(i3))
+
+
+@njit(cache=True)
+def _orient_exact(p, i0, i1, i2, i3):
     s = orient_filtered(p, i0, i1, i2, i3)
     if s == 0:
         if p.shape[1] == 2:
-            s = _exact(p, np.array([i0, i1, i2], dtype=np.int64), False)
+            s = _exact(p, np.array([i0, i1, i2], dtype=np.int64))
         else:
-            s = _exact(p, np.array([i0, i1, i2, i3], dtype=np.int64), False)
+            s = _exact(p, np.array([i0, i1, i2, i3], dtype=np.int64))
     return s
 
 
@@ -171,16 +181,21 @@ def in_sphere_filtered(p, e, v0, v1, v2, v3):
     return 1 if det < -bound else (-1 if det > bound else 0)  # 3D: negative = inside
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def in_sphere(p, e, v0, v1, v2, v3):
     """True if p[e] lies strictly inside the circumsphere of the positively oriented simplex
-    p[v0], ..., p[vD] (v3 unused in 2D), exact."""
+    p[v0], ..., p[vD] (v3 unused in 2D), exact; one compiled signature, as :func:`orient`."""
+    return _in_sphere_exact(p, np.int64(e), np.int64(v0), np.int64(v1), np.int64(v2), np.int64(v3))
+
+
+@njit(cache=True)
+def _in_sphere_exact(p, e, v0, v1, v2, v3):
     s = in_sphere_filtered(p, e, v0, v1, v2, v3)
     if s == 0:
         if p.shape[1] == 2:
-            s = _exact(p, np.array([e, v0, v1, v2], dtype=np.int64), True)
+            s = _exact(p, np.array([e, v0, v1, v2], dtype=np.int64))
         else:
-            s = -_exact(p, np.array([e, v0, v1, v2, v3], dtype=np.int64), True)
+            s = -_exact(p, np.array([e, v0, v1, v2, v3], dtype=np.int64))
     return s > 0
 
 

@@ -203,7 +203,7 @@ def _link(vertex, offset, n):
     fr = np.zeros((m, 4), dtype=np.int64)
     for t in prange(m):
         for j in range(nv):
-            fa[t, j], fb[t, j], fc[t, j], fr[t, j] = _face_of(vertex, offset, t, j)
+            fa[t, j], fb[t, j], fc[t, j], fr[t, j] = _face_of(vertex, offset, np.int64(t), j)  # one signature
     ptr = np.zeros(n + 1, dtype=np.int64)
     for t in range(m):
         for j in range(nv):
@@ -555,7 +555,7 @@ def _refill_components(mesh, hole, pos, excl, add_ids, add_ref, stack, nst):
     tau = np.zeros((nh, 3), dtype=np.int64)   # translation of each hole tetrahedron into its component's frame
     comp_of = np.full(nh, -1, dtype=np.int64)
     comp = np.empty(nh, dtype=np.int64)
-    ncomp = 0
+    ncomp = np.int64(0)  # not the literal 0: numba would compile the callees once more for Literal[int](0)
     for seed in range(nh):
         if comp_of[seed] >= 0:
             continue
@@ -934,7 +934,7 @@ def _conflict_zone(mesh, ntet, ids, hint, removed):
     q = _scratch(mesh)
     zone = np.empty(64, dtype=np.int64)
     frontier = np.empty(64, dtype=np.int64)
-    nz = 0
+    nz = np.int64(0)  # not the literal 0 (see _refill_components)
     for i in range(ids.shape[0]):
         e = ids[i]
         g = hint[e]
