@@ -129,7 +129,10 @@ def _distributed():
 #: From an empty cache on the reference machine one process takes 239 s (126 s for the first chain, then 112 s for
 #: what the second adds), the two side by side 120-165 s. Holding the second chain's tessellation workloads back
 #: until the first chain has compiled the triangulation, so that no kernel is compiled twice, was no faster
-#: (124 s against 120 s).
+#: (124 s against 120 s). numba compiles a kernel once per signature, and a call from compiled code with a constant
+#: argument (``f(q, 0, 1, 2, 3)``, or a counter that starts at the literal 0) has a signature of its own
+#: (Literal[int]), as has an int32 id where other callers pass int64: keep one signature per kernel (the exact
+#: predicates of bowyer_watson cast their ids; the first chain compiled orient() six times, 9 s in all).
 CHAINS = ((_dtfe_densities, _kinetic), (_sph_and_cooling, _dtfe_fields, _dtfe_and_vph_steps, _distributed))
 
 
