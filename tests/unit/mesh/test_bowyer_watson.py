@@ -1,9 +1,11 @@
 """The Bowyer-Watson backend against Qhull, and its exact predicates."""
 import numpy as np
 import pytest
+from numba import njit
 from scipy.spatial import ConvexHull, Delaunay
 
-from dtfehydro.mesh.bowyer_watson import _orient, in_sphere, in_sphere_filtered, orient, orient_filtered, triangulate
+from dtfehydro.mesh.bowyer_watson import (_in_sphere_exact, _orient, _orient_exact, in_sphere, in_sphere_filtered, orient,
+                                          orient_filtered, triangulate)
 from dtfehydro.mesh.simplices import circumspheres, simplex_volumes
 
 
@@ -79,6 +81,18 @@ def test_float_filters_are_never_wrong(dim):
                 assert s_f == 0 or (s_f > 0) == s
                 undecided += s_f == 0
         assert undecided > 0  # the exact fallback was exercised
+
+
+def test_the_exact_predicates_compile_one_signature():
+    """Callers with int32 vertex ids, int64 indices and constants reach one compiled kernel of each predicate
+    (numba compiles a kernel once per mix of argument types: six times for orient() before)."""
+    @njit
+    def mixed(p, verts):
+        return (orient(p, verts[0], verts[1], verts[2], 3) + orient(p, 0, 1, 2, 3)
+                + in_sphere(p, 4, verts[0], verts[1], verts[2], np.int64(3)) + in_sphere(p, 4, 0, 1, 2, 3))
+
+    mixed(np.random.default_rng(0).random((5, 3)), np.arange(3, dtype=np.int32))
+    assert len(_orient_exact.signatures) == 1 and len(_in_sphere_exact.signatures) == 1
 
 
 def test_predicates_are_exact_near_degeneracy():
