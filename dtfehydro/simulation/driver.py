@@ -32,6 +32,7 @@ from .schedule import Schedule, step_towards
 
 log = logging.getLogger("dtfehydro")
 
+
 class Interrupted(RuntimeError):
     """The run was stopped by a signal after writing a checkpoint."""
 

@@ -5,7 +5,7 @@ import yaml
 
 from dtfehydro.config import load_config
 from dtfehydro.simulation.driver import Simulation
-from dtfehydro.threads import PARTICLES_PER_THREAD, run_threads
+from dtfehydro.threads import PARTICLES_PER_THREAD, numba_threads, run_threads
 
 
 def test_threads_follow_the_particle_number():
@@ -31,11 +31,7 @@ def _run(tmp_path, name):
 def test_a_small_run_uses_one_thread_and_restores_the_count(tmp_path):
     if numba.config.NUMBA_NUM_THREADS < 2:
         pytest.skip("one numba thread on this machine")
-    before = numba.get_num_threads()
-    try:
-        numba.set_num_threads(2)
+    with numba_threads(2):
         _run(tmp_path, "small")
         assert numba.get_num_threads() == 2
-        assert "numba threads: 1 of 2" in (tmp_path / "small" / "run.log").read_text()
-    finally:
-        numba.set_num_threads(before)
+    assert "numba threads: 1 of 2" in (tmp_path / "small" / "run.log").read_text()
