@@ -12,6 +12,12 @@ from ..morton import morton_order
 from ..threads import numba_threads
 
 
+def _sig(seconds):
+    """A time to 5 significant digits, so that ratios of the printed times agree with the printed ratios to 1e-4
+    even at a few milliseconds."""
+    return float(f"{seconds:.5g}")
+
+
 def bench_threads(n, dim, repeat=5, seed=0, threads=None):
     """Seconds of the Bowyer-Watson triangulation (points in Morton order, as ``dtfe_density`` numbers them) and
     of the whole ``dtfe_density`` at n random periodic points, on 1 and on ``threads`` numba threads (default:
@@ -41,9 +47,9 @@ def bench_threads(n, dim, repeat=5, seed=0, threads=None):
     rows = []
     for name, t in seconds.items():
         one, many = float(np.median(t[1])), float(np.median(t[threads]))
-        rows.append({"stage": name, "1 thread [s]": [round(v, 4) for v in t[1]],
-                     f"{threads} threads [s]": [round(v, 4) for v in t[threads]],
-                     "median, 1 thread [s]": round(one, 4), f"median, {threads} threads [s]": round(many, 4),
+        rows.append({"stage": name, "1 thread [s]": [_sig(v) for v in t[1]],
+                     f"{threads} threads [s]": [_sig(v) for v in t[threads]],
+                     "median, 1 thread [s]": _sig(one), f"median, {threads} threads [s]": _sig(many),
                      "speed-up": round(one / many, 3), "efficiency": round(one / (threads * many), 3),
                      "efficiency of each pair": [round(a / (threads * b), 3) for a, b in zip(t[1], t[threads])]})
     return {"n": n, "dim": dim, "threads": threads, "repeat": repeat, "rows": rows}

@@ -53,6 +53,6 @@ def test_bench_threads_alternates_thread_counts_and_restores_the_count():
     assert [r["stage"] for r in result["rows"]] == ["triangulation, bowyer-watson", "DTFE density pipeline, dtfe_density"]
     for r in result["rows"]:
         assert len(r["1 thread [s]"]) == len(r["2 threads [s]"]) == len(r["efficiency of each pair"]) == 2
-        assert r["efficiency"] == pytest.approx(0.5 * r["median, 1 thread [s]"] / r["median, 2 threads [s]"], abs=2e-3)
+        assert r["efficiency"] == pytest.approx(0.5 * r["median, 1 thread [s]"] / r["median, 2 threads [s]"], abs=1e-3)
     with pytest.raises(ValueError, match="NUMBA_NUM_THREADS"):
         bench_threads(3000, 2, threads=1)
