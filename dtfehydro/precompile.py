@@ -13,6 +13,7 @@ import platform
 import tempfile
 import time
 from concurrent.futures import ProcessPoolExecutor
+from contextlib import nullcontext
 from multiprocessing import get_context
 
 import numba
@@ -136,21 +137,14 @@ def _distributed():
 CHAINS = ((_dtfe_densities, _kinetic), (_sph_and_cooling, _dtfe_fields, _dtfe_and_vph_steps, _distributed))
 
 
-def _run(chain):
-    done = []
-    for workload in chain:
-        t0 = time.perf_counter()
-        workload()
-        done.append((workload.__name__.strip("_"), time.perf_counter() - t0))
-    return done
-
-
 _PACKAGE = pathlib.Path(__file__).resolve().parent
 
 
-def _stamp_path():
-    """Where the last complete compilation is recorded: numba's cache directory of the package."""
-    return pathlib.Path(os.environ.get("NUMBA_CACHE_DIR") or _PACKAGE / "__pycache__") / "dtfehydro-compiled.txt"
+def _stamp_path(chain):
+    """Where the compilation of ``CHAINS[chain]`` on the current sources is recorded: numba's cache directory of
+    the package, a file per chain (the chains may run in different processes)."""
+    root = pathlib.Path(os.environ.get("NUMBA_CACHE_DIR") or _PACKAGE / "__pycache__")
+    return root / f"dtfehydro-compiled-{chain}.txt"
 
 
 def _source_hash():
@@ -173,16 +167,51 @@ def _cache_files():
             if f.parent.name.rsplit("_", 1)[0] in names]
 
 
-def cache_is_current():
-    """True when :func:`compile_kernels` ran to the end on the current sources (nothing left to compile)."""
+def chain_is_current(chain):
+    """True when ``CHAINS[chain]`` was compiled to the end on the current sources."""
     try:
-        return _stamp_path().read_text().strip() == _source_hash()
+        return _stamp_path(chain).read_text().strip() == _source_hash()
     except OSError:
         return False
 
 
+def cache_is_current():
+    """True when every chain was compiled to the end on the current sources (nothing left to compile)."""
+    return all(chain_is_current(k) for k in range(len(CHAINS)))
+
+
+def clear_stale_kernels():
+    """Unless every chain is current, delete the package's cached kernels and the chains' records: numba checks
+    only a kernel's own file, so after a change anywhere in the package a kernel that inlines a function of
+    another file would keep the old code."""
+    if cache_is_current():
+        return
+    for path in [*_cache_files(), *(_stamp_path(k) for k in range(len(CHAINS)))]:
+        try:
+            path.unlink(missing_ok=True)
+        except OSError:  # a read-only install
+            pass
+
+
+def compile_chain(chain):
+    """Run the workloads of ``CHAINS[chain]`` in this process and record the chain as compiled; returns
+    ``[(workload, seconds), ...]``. Call :func:`clear_stale_kernels` once before the first chain."""
+    done = []
+    for workload in CHAINS[chain]:
+        t0 = time.perf_counter()
+        workload()
+        done.append((workload.__name__.strip("_"), time.perf_counter() - t0))
+    try:
+        _stamp_path(chain).parent.mkdir(parents=True, exist_ok=True)
+        _stamp_path(chain).write_text(_source_hash() + "\n")
+    except OSError:  # a read-only install: the kernels are cached (or not) where numba could write them
+        pass
+    return done
+
+
 def compile_kernels(jobs=None, progress=None):
-    """Compile the kernels of the :data:`CHAINS` of workloads into numba's cache, ``jobs`` processes at a time.
+    """Compile the kernels of the :data:`CHAINS` of workloads into numba's cache, ``jobs`` processes at a time
+    (``jobs=1``: in this process).
 
     Parameters
     ----------
@@ -195,30 +224,16 @@ def compile_kernels(jobs=None, progress=None):
     -------
     dict
         Seconds per workload.
-
-    When the sources changed since the last complete compilation (:func:`cache_is_current`), the package's
-    cached kernels are deleted first: numba checks only a kernel's own file, so a kernel that inlines a
-    function of another file would keep the old code.
     """
     jobs = max(1, min(jobs or os.cpu_count() or 1, len(CHAINS)))
-    if not cache_is_current():
-        for path in _cache_files():
-            try:
-                path.unlink(missing_ok=True)
-            except OSError:  # a read-only install
-                pass
+    clear_stale_kernels()
     done = {}
-    with ProcessPoolExecutor(jobs, mp_context=get_context("spawn")) as pool:
-        for chain in pool.map(_run, CHAINS):
+    with ProcessPoolExecutor(jobs, mp_context=get_context("spawn")) if jobs > 1 else nullcontext() as pool:
+        for chain in (pool.map if pool else map)(compile_chain, range(len(CHAINS))):
             for name, seconds in chain:
                 done[name] = seconds
                 if progress is not None:
                     progress(name, seconds)
-    try:
-        _stamp_path().parent.mkdir(parents=True, exist_ok=True)
-        _stamp_path().write_text(_source_hash() + "\n")
-    except OSError:  # a read-only install: the kernels are cached (or not) where numba could write them
-        pass
     return done
 
 

@@ -1,18 +1,60 @@
-"""Shared test helpers, and the session set-up: numba kernels compiled first on every core, then the tests spread
-over the cores (pytest-xdist, ``-n auto`` in pyproject.toml) with one numba thread per worker."""
+"""Shared test helpers, and the session set-up: the tests spread over the cores (pytest-xdist, ``-n auto`` in
+pyproject.toml) with one numba thread per worker, every numba kernel compiled into numba's cache first.
+
+With several workers each compiles its share of the chains of :mod:`dtfehydro.precompile` before its first test
+(the controller only clears a stale cache), so a worker whose chain ends first starts on the tests while the other
+still compiles; xdist's work stealing then evens out the rest. Without workers the controller compiles them all,
+on every core, before the tests."""
 import numba
 import numpy as np
 import pytest
 
+from dtfehydro import precompile
 from dtfehydro.integrator import Integrator, State, conserved
-from dtfehydro.precompile import cache_is_current, compile_kernels
+
+
+_COMPILED = pytest.StashKey[list]()  # (worker, [(workload, seconds), ...]) of the workers that compiled
+
+
+def _workers(config):
+    """The number of xdist workers of this session (0 without xdist)."""
+    if config.getoption("dist", "no") == "no":
+        return 0
+    return config.getoption("numprocesses", None) or 0
 
 
 def pytest_configure(config):
     if hasattr(config, "workerinput"):  # an xdist worker: the workers share the cores
         numba.set_num_threads(1)
-    elif not cache_is_current():  # the controlling process, before any worker starts
-        compile_kernels()
+    elif _workers(config) > 1:  # the controlling process, before any worker starts
+        precompile.clear_stale_kernels()
+    elif not precompile.cache_is_current():
+        precompile.compile_kernels()
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _compiled_kernels(request):
+    """On worker k of n: compile the chains k, k + n, ... that are not current (before the worker's first test)."""
+    config = request.config
+    if not hasattr(config, "workerinput"):
+        return
+    first, step = int(config.workerinput["workerid"].lstrip("gw")), int(config.workerinput["workercount"])
+    done = [precompile.compile_chain(k) for k in range(first, len(precompile.CHAINS), step)
+            if not precompile.chain_is_current(k)]
+    config.workeroutput["compiled"] = [item for chain in done for item in chain]
+
+
+def pytest_testnodedown(node, error):
+    compiled = getattr(node, "workeroutput", {}).get("compiled")
+    if compiled:
+        node.config.stash.setdefault(_COMPILED, []).append((node.gateway.id, compiled))
+
+
+def pytest_terminal_summary(terminalreporter, config):
+    for worker, compiled in config.stash.get(_COMPILED, []):
+        total = sum(seconds for _, seconds in compiled)
+        parts = ", ".join(f"{name} {seconds:.1f}" for name, seconds in compiled)
+        terminalreporter.write_line(f"numba kernels compiled on {worker} before its first test: {total:.1f} s ({parts})")
 
 
 @pytest.fixture

@@ -10,8 +10,25 @@ def test_stamp_written_after_a_complete_compilation(tmp_path, monkeypatch):
     assert set(precompile.compile_kernels(jobs=1)) == {"flows"}
     assert precompile.cache_is_current()
     assert main(["compile"]) == 0  # nothing left to do
-    (tmp_path / "dtfehydro-compiled.txt").write_text("another version of the sources\n")
+    (tmp_path / "dtfehydro-compiled-0.txt").write_text("another version of the sources\n")
     assert not precompile.cache_is_current()
+
+
+def test_each_chain_is_recorded_on_its_own(tmp_path, monkeypatch):
+    """The test workers compile a chain each (tests/conftest.py): the cache is current once every chain is, and a
+    stale cache loses its kernels and every chain's record together."""
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(precompile, "CHAINS", ((precompile._flows,), (precompile._flows,)))
+    assert [name for name, _ in precompile.compile_chain(1)] == ["flows"]
+    assert precompile.chain_is_current(1) and not precompile.chain_is_current(0)
+    assert not precompile.cache_is_current()
+    precompile.clear_stale_kernels()  # chain 1's record goes with the kernels it described
+    assert not precompile.chain_is_current(1)
+    precompile.compile_chain(0)
+    precompile.compile_chain(1)
+    assert precompile.cache_is_current()
+    precompile.clear_stale_kernels()  # a current cache is kept
+    assert precompile.cache_is_current()
 
 
 def test_changed_sources_clear_the_cached_kernels(tmp_path, monkeypatch):
@@ -23,7 +40,7 @@ def test_changed_sources_clear_the_cached_kernels(tmp_path, monkeypatch):
         folder.mkdir()
         (folder / "kernel-12.py311.nbi").write_text("index")
         (folder / "kernel-12.py311.1.nbc").write_text("code")
-    (tmp_path / "dtfehydro-compiled.txt").write_text("another version of the sources\n")
+    (tmp_path / "dtfehydro-compiled-0.txt").write_text("another version of the sources\n")
     monkeypatch.setattr(precompile, "CHAINS", ((precompile._flows,),))
     precompile.compile_kernels(jobs=1)
     assert not list(ours.iterdir())
