@@ -32,6 +32,27 @@ def pytest_configure(config):
         precompile.compile_kernels()
 
 
+#: Test files that move particles in 2D or 3D with the kinetic re-triangulation, whose kernels are the longest
+#: chain to compile (precompile.CHAINS[0]); the tests of the other files can run while a worker compiles it.
+_KINETIC = ("physics/test_conduction", "physics/test_dtfe_runs", "physics/test_ism", "physics/test_multid_runs",
+            "regression/test_restart", "unit/bench/test_bench.py", "unit/distributed/", "unit/ics/test_particle_order",
+            "unit/mesh/test_bowyer_watson", "unit/mesh/test_kinetic", "unit/mesh/test_tessellation",
+            "unit/parallel/test_distributed_runs", "unit/parallel/test_parallel_serial", "unit/schemes/",
+            "unit/test_integrator_cache")
+
+
+def pytest_collection_modifyitems(config, items):
+    """On the workers: the tests that need no kinetic kernels first in each half of the collection (xdist's work
+    stealing starts each of two workers on a half), so that the worker whose chain is done first runs them while
+    the other compiles the kinetic kernels, instead of compiling those too."""
+    if not hasattr(config, "workerinput") or config.workerinput["workercount"] < 2:
+        return
+    light = [item for item in items if not any(path in item.nodeid for path in _KINETIC)]
+    heavy = [item for item in items if any(path in item.nodeid for path in _KINETIC)]
+    first_light, first_heavy = len(light) // 2, len(items) // 2 - len(light) // 2
+    items[:] = light[:first_light] + heavy[:first_heavy] + light[first_light:] + heavy[first_heavy:]
+
+
 @pytest.fixture(scope="session", autouse=True)
 def _compiled_kernels(request):
     """On worker k of n: compile the chains k, k + n, ... that are not current (before the worker's first test)."""
