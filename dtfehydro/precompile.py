@@ -124,9 +124,10 @@ def _distributed():
         check.run(600, out, SerialComm())
 
 
-#: Chains of workloads: each chain runs in a process of its own, its workloads one after the other, the chains at
-#: the same time. A workload loads from numba's cache what an earlier one of either chain compiled, so the heavy
-#: shared kernels (the triangulation, the SPH neighbours) come first, and the two chains take about equally long.
+#: Chains of workloads: each chain runs in a process of its own (of :func:`compile_kernels`, or a test worker:
+#: tests/conftest.py), its workloads one after the other, the chains at the same time. A workload loads from
+#: numba's cache what an earlier one of either chain compiled, so the heavy shared kernels (the triangulation, the
+#: SPH neighbours) come first. The first chain is the longest path: the kinetic kernels call the triangulation's.
 #: From an empty cache on the reference machine one process takes 239 s (126 s for the first chain, then 112 s for
 #: what the second adds), the two side by side 120-165 s. Holding the second chain's tessellation workloads back
 #: until the first chain has compiled the triangulation, so that no kernel is compiled twice, was no faster

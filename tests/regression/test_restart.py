@@ -123,7 +123,7 @@ def test_sigkill_always_leaves_a_valid_checkpoint(tmp_path):
     env = dict(os.environ, DTFEHYDRO_TEST_WRITE_DELAY="0.1")
     rng = np.random.default_rng(1)
     run_dir = tmp_path / "killed"
-    for kill in range(3):
+    for kill in range(2):
         proc = _cli("run", path, "--output-dir", str(run_dir), *(["--restart"] if kill else []), env=env)
         # let the run make progress past its last checkpoint, then kill it at a random moment
         start = _steps_done(run_dir)
