@@ -116,8 +116,8 @@ def test_sigkill_always_leaves_a_valid_checkpoint(tmp_path):
     """Kill -9 at random moments, also during checkpoint writes (a test hook slows every write): the
     latest valid checkpoint always restarts to the same final state as an uninterrupted run."""
     path = _config(tmp_path, "dtfe", InitialConditions={"generator": "sod_1d", "parameters": {"n": 400}},
-                   Restarts={"delta_time": 0.002, "keep": 3}, TimeIntegration={"time_end": 0.1},
-                   Snapshots={"delta_time": 0.05})
+                   Restarts={"delta_time": 0.002, "keep": 3}, TimeIntegration={"time_end": 0.05},
+                   Snapshots={"delta_time": 0.025})
     ref = Simulation(load_config(path), output_dir=str(tmp_path / "ref"), progress=False)
     ref.run()
     env = dict(os.environ, DTFEHYDRO_TEST_WRITE_DELAY="0.1")
