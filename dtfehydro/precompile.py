@@ -23,7 +23,9 @@ from .analysis.structures import find_structures
 from .bench.flows import random_flow
 from .bench.kinetic import compile_kinetic
 from .cooling.conduction import ThermalConduction
+from .cooling.equilibrium import equilibrium_summary
 from .cooling.factory import COOLING_PARAMETERS, make_thermal
+from .cooling.rates import cooling_rate, pe_efficiency
 from .estimators.assignment import assign_grid, sph_grid
 from .estimators.dtfe import dtfe_density, dtfe_field
 from .estimators.grids import dtfe_grid
@@ -78,7 +80,7 @@ def _dtfe_fields():
 
 
 def _sph_and_cooling():
-    """SPH densities and steps in 1-3D, mass assignment on grids, the cooling models."""
+    """SPH densities and steps in 1-3D, mass assignment on grids, the cooling models and their equilibria."""
     for state in _flows():
         x, m, box = state.x, state.m, state.box
         sph_density(x, m, box)
@@ -93,6 +95,9 @@ def _sph_and_cooling():
     cooling = {k: key.default for k, key in COOLING_PARAMETERS.items()}
     for model in ("dm72", "ki02"):
         make_thermal({**cooling, "model": model}, 5.0 / 3.0, units)(np.full(8, 1e-3), np.full(8, 1e-2), 1e-3)
+        equilibrium_summary(model)
+        cooling_rate(np.full(4, 0.3), np.full(4, 1e3), model)
+    pe_efficiency(np.full(4, 1e3), np.full(4, 1e3))
 
 
 def _dtfe_and_vph_steps():
