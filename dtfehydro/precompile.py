@@ -173,17 +173,19 @@ def _cache_files():
             if f.parent.name.rsplit("_", 1)[0] in names]
 
 
-def chain_is_current(chain):
-    """True when ``CHAINS[chain]`` was compiled to the end on the current sources."""
+def chain_is_current(chain, source_hash=None):
+    """True when ``CHAINS[chain]`` was compiled to the end on the current sources (``source_hash``: their
+    :func:`_source_hash`, if the caller has it)."""
     try:
-        return _stamp_path(chain).read_text().strip() == _source_hash()
+        return _stamp_path(chain).read_text().strip() == (source_hash or _source_hash())
     except OSError:
         return False
 
 
 def cache_is_current():
     """True when every chain was compiled to the end on the current sources (nothing left to compile)."""
-    return all(chain_is_current(k) for k in range(len(CHAINS)))
+    source_hash = _source_hash()
+    return all(chain_is_current(k, source_hash) for k in range(len(CHAINS)))
 
 
 def clear_stale_kernels():

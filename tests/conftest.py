@@ -47,8 +47,9 @@ def pytest_collection_modifyitems(config, items):
     the other compiles the kinetic kernels, instead of compiling those too."""
     if not hasattr(config, "workerinput") or config.workerinput["workercount"] < 2:
         return
-    light = [item for item in items if not any(path in item.nodeid for path in _KINETIC)]
-    heavy = [item for item in items if any(path in item.nodeid for path in _KINETIC)]
+    kinetic = [any(path in item.nodeid for path in _KINETIC) for item in items]
+    light = [item for item, k in zip(items, kinetic) if not k]
+    heavy = [item for item, k in zip(items, kinetic) if k]
     first_light, first_heavy = len(light) // 2, len(items) // 2 - len(light) // 2
     items[:] = light[:first_light] + heavy[:first_heavy] + light[first_light:] + heavy[first_heavy:]
 
