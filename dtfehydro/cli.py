@@ -280,6 +280,7 @@ def _cmd_phase(args):
 
 
 def _cmd_structures(args):
+    from .analysis.densities import snapshot_densities
     from .analysis.phase import phase_state
     from .analysis.structures import SHAPES, find_structures, structure_summary
     from .io.snapshot import read_snapshot
@@ -289,18 +290,21 @@ def _cmd_structures(args):
     rows = []
     for path in args.snapshots:
         snap = read_snapshot(path)
+        if args.density != "snapshot":  # the DTFE or SPH density of the same particles (docs/structures.md §1)
+            snap = snapshot_densities(snap, args.density)
         _, temp, _ = phase_state(snap)      # raises if the snapshot holds no densities
         found = find_structures(snap.positions, snap.masses, snap.density, snap.box, threshold=args.threshold,
                                 temperature=temp, temperature_max=args.temperature_max,
                                 min_members=args.min_members, axis_ratio=args.axis_ratio)
-        rows.append({"file": path, "time": float(snap.time), **structure_summary(found)})
+        rows.append({"file": path, "time": float(snap.time), "density": args.density, **structure_summary(found)})
     if args.json:
         print(json.dumps(rows, indent=2))
         return 0
     for r in rows:
         shapes = ", ".join(f"{k} {r['shapes'][k]['count']} ({r['shapes'][k]['mass_fraction']:.3f})" for k in SHAPES)
-        print(f"{r['file']}: {r['structures']} structures above {args.threshold:g} x mean density, particles per "
-              f"structure median {r['particles_median']:g} (quartiles {r['particles_quartiles'][0]:g}-"
+        which = "" if args.density == "snapshot" else f" ({args.density} densities)"
+        print(f"{r['file']}: {r['structures']} structures above {args.threshold:g} x mean density{which}, "
+              f"particles per structure median {r['particles_median']:g} (quartiles {r['particles_quartiles'][0]:g}-"
               f"{r['particles_quartiles'][1]:g}, max {r['particles_max']}; by mass {r['particles_mass_median']}), "
               f"{r['resolved_32']} with >= 32 ({r['resolved_32_mass_fraction']:.2f} of their mass); mass "
               f"fraction {r['mass_fraction']:.3f}; isolated particles {r['isolated_particles']} "
@@ -586,6 +590,9 @@ def _add_ism_commands(sub):
     st.add_argument("--temperature-max", type=float, default=None, help="also require T below this [K]")
     st.add_argument("--min-members", type=int, default=2, help="smallest group that counts (default 2)")
     st.add_argument("--axis-ratio", type=float, default=0.5, help="axis ratio separating the shapes (default 0.5)")
+    st.add_argument("--density", choices=("snapshot", "dtfe", "sph"), default="snapshot",
+                    help="threshold the snapshot's own densities (default), or the DTFE or SPH densities of its "
+                         "particles, computed here")
     st.add_argument("--json", action="store_true")
     st.set_defaults(func=_cmd_structures)
 

@@ -108,3 +108,31 @@ def test_structures_command(tmp_path, capsys):
     assert main(["structures", path, "--threshold", "-1"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--threshold" in err[0]
+
+
+def test_structures_command_on_the_densities_of_the_particles(tmp_path, capsys):
+    """`--density dtfe|sph` thresholds that estimator's densities of the snapshot's particles, here of a snapshot
+    that stores none: the finder's result on those densities, with the planted sheet and ball among them (SPH
+    also keeps the thin filament whole). Without densities and without the option: a one-line error, exit 2."""
+    import json
+
+    from dtfehydro.cli import main
+    from dtfehydro.estimators.dtfe import dtfe_density
+    from dtfehydro.estimators.sph import sph_density
+    from dtfehydro.io.snapshot import Snapshot, write_snapshot
+
+    x, _ = planted()
+    n, box = len(x), np.ones(3)
+    m = np.full(n, 1.0 / n)
+    path = str(tmp_path / "s.hdf5")
+    write_snapshot(path, Snapshot(x, np.zeros_like(x), m, np.ones(n), np.arange(n), box))
+    assert main(["structures", path]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no densities" in err[0]
+    for method, rho in (("dtfe", dtfe_density(x, m, box)), ("sph", sph_density(x, m, box)[0])):
+        assert main(["structures", path, "--density", method, "--json"]) == 0
+        row = json.loads(capsys.readouterr().out)[0]
+        found = find_structures(x, m, rho, box, threshold=10.0)
+        assert row["density"] == method and row == {**row, **structure_summary(found)}
+        assert sorted(found.members)[-2] >= 250  # the sheet (400) and the ball (300), nearly whole
+    assert row["structures"] == 3 and row["particles_max"] >= 380  # SPH: sheet, ball and filament
