@@ -292,7 +292,9 @@ def _cmd_structures(args):
         snap = read_snapshot(path)
         if args.density != "snapshot":  # the DTFE or SPH density of the same particles (docs/structures.md §1)
             snap = snapshot_densities(snap, args.density)
-        _, temp, _ = phase_state(snap)      # raises if the snapshot holds no densities
+        elif snap.density is None:
+            raise ValueError(f"{path}: the snapshot holds no densities (use --density dtfe or --density sph)")
+        _, temp, _ = phase_state(snap)
         found = find_structures(snap.positions, snap.masses, snap.density, snap.box, threshold=args.threshold,
                                 temperature=temp, temperature_max=args.temperature_max,
                                 min_members=args.min_members, axis_ratio=args.axis_ratio)

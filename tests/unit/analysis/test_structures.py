@@ -128,7 +128,7 @@ def test_structures_command_on_the_densities_of_the_particles(tmp_path, capsys):
     write_snapshot(path, Snapshot(x, np.zeros_like(x), m, np.ones(n), np.arange(n), box))
     assert main(["structures", path]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "no densities" in err[0]
+    assert len(err) == 1 and "no densities" in err[0] and "--density" in err[0]
     for method, rho in (("dtfe", dtfe_density(x, m, box)), ("sph", sph_density(x, m, box)[0])):
         assert main(["structures", path, "--density", method, "--json"]) == 0
         row = json.loads(capsys.readouterr().out)[0]
